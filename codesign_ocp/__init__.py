@@ -1,0 +1,1 @@
+"""Optimal co-design of dynamic systems by direct collocation."""
