@@ -1,0 +1,443 @@
+"""The co-design problem: what is optimized, declared symbolically, independent of any transcription.
+
+A `Problem` holds states, control inputs, design variables (in named groups such as plant and
+control, shared by every scenario), fixed parameters, time-series data inputs, dynamics, path,
+boundary and design constraints, and named Lagrange and Mayer cost terms. A `Scenario` is one case
+(horizon, grid, data, weight) of the same problem.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .errors import ProblemError
+
+INF = math.inf
+
+
+def _finite_or_inf(name: str, what: str, value: float) -> float:
+    v = float(value)
+    if math.isnan(v):
+        raise ProblemError(f"{name}: {what} is NaN")
+    return v
+
+
+def _check_bounds(name: str, lb: float, ub: float) -> tuple[float, float]:
+    lb = _finite_or_inf(name, "lower bound", lb)
+    ub = _finite_or_inf(name, "upper bound", ub)
+    if lb > ub:
+        raise ProblemError(f"{name}: lower bound {lb:g} is above upper bound {ub:g}")
+    return lb, ub
+
+
+def default_scale(lb: float, ub: float, init: float) -> float:
+    """A magnitude for a variable: its bound range if finite, else the size of its guess, else 1."""
+    if math.isfinite(lb) and math.isfinite(ub) and ub > lb:
+        return ub - lb
+    mags = [abs(v) for v in (lb, ub, init) if math.isfinite(v) and v != 0.0]
+    return max(mags) if mags else 1.0
+
+
+@dataclass
+class Variable:
+    """One scalar symbol of the problem with its bounds, guess and scale."""
+
+    name: str
+    kind: str  # state | control | design | parameter | data
+    sym: ca.SX
+    lb: float = -INF
+    ub: float = INF
+    init: float = 0.0
+    scale: float = 1.0
+    group: str = ""
+    hold: int = 1
+    unit: str = ""
+
+
+@dataclass
+class CostTerm:
+    name: str
+    kind: str  # lagrange | mayer
+    expr: ca.SX
+    weight: float
+    scenarios: tuple[str, ...] | None
+
+
+@dataclass
+class Constraint:
+    name: str
+    kind: str  # path | boundary | design
+    expr: ca.SX
+    lb: np.ndarray
+    ub: np.ndarray
+    scale: np.ndarray
+    scenarios: tuple[str, ...] | None
+
+    @property
+    def size(self) -> int:
+        return int(self.expr.numel())
+
+
+DataSource = Callable[[np.ndarray], np.ndarray] | tuple[Sequence[float], Sequence[float]] | float
+
+
+@dataclass
+class Scenario:
+    """One case of the problem: horizon, grid, data, weight and per-case overrides.
+
+    `tf` is the final time, or the initial guess of it when `free_tf` is set. `mesh` gives the
+    relative widths of the N intervals (normalized internally); uniform when omitted. `data` maps
+    each declared data input to a callable of time, a table (t, values) or a constant.
+    `initial` / `final` fix states at the ends; `guess` gives initial values by name (scalar, table
+    (t, values) or callable of time).
+    """
+
+    name: str
+    tf: float
+    N: int
+    weight: float = 1.0
+    free_tf: bool = False
+    tf_bounds: tuple[float, float] = (0.0, INF)
+    t0: float = 0.0
+    mesh: np.ndarray | None = None
+    data: dict[str, DataSource] = field(default_factory=dict)
+    parameters: dict[str, float] = field(default_factory=dict)
+    initial: dict[str, float] = field(default_factory=dict)
+    final: dict[str, float] = field(default_factory=dict)
+    bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
+    guess: dict[str, Any] = field(default_factory=dict)
+
+    def interval_fractions(self) -> np.ndarray:
+        """Relative interval widths, summing to one."""
+        if self.mesh is None:
+            return np.full(self.N, 1.0 / self.N)
+        m = np.asarray(self.mesh, dtype=float)
+        return m / m.sum()
+
+
+class Problem:
+    """A co-design optimal-control problem declared with CasADi SX symbols.
+
+    Declare symbols with `state`, `control`, `design`, `parameter`, `data`; the returned SX
+    symbols are used in expressions given to `set_dynamics`, `path_constraint`, `lagrange`, ...
+    `initial(x)`, `final(x)` and `final_time` give symbols for boundary and Mayer terms.
+    """
+
+    def __init__(self, name: str = "problem") -> None:
+        self.name = name
+        self.t = ca.SX.sym("t")
+        self.final_time = ca.SX.sym("tf")
+        self.variables: dict[str, Variable] = {}
+        self._rhs: dict[str, ca.SX] = {}
+        self._x0: dict[str, ca.SX] = {}
+        self._xf: dict[str, ca.SX] = {}
+        self.costs: list[CostTerm] = []
+        self.constraints: list[Constraint] = []
+        self.scenarios: list[Scenario] = []
+        self.design_groups: list[str] = []
+
+    # ---- declarations -------------------------------------------------------------------
+    def _declare(self, kind: str, name: str, **kw: Any) -> ca.SX:
+        if not isinstance(name, str) or not name.isidentifier():
+            raise ProblemError(f"{kind} name {name!r} is not an identifier")
+        if name in self.variables or name in ("t", "tf"):
+            raise ProblemError(f"{kind} {name!r}: the name is already declared")
+        lb, ub = _check_bounds(f"{kind} {name!r}", kw.pop("lb", -INF), kw.pop("ub", INF))
+        init = float(kw.pop("init", 0.0) if kw.get("init") is not None else 0.0)
+        kw.pop("init", None)
+        if not math.isfinite(init):
+            raise ProblemError(f"{kind} {name!r}: initial value {init} is not finite")
+        scale = kw.pop("scale", None)
+        scale = default_scale(lb, ub, init) if scale is None else float(scale)
+        if not (math.isfinite(scale) and scale > 0):
+            raise ProblemError(f"{kind} {name!r}: scale must be a positive finite number")
+        sym = ca.SX.sym(name)
+        self.variables[name] = Variable(
+            name, kind, sym, lb=lb, ub=ub, init=init, scale=scale, **kw
+        )
+        return sym
+
+    def state(self, name: str, lb: float = -INF, ub: float = INF, init: float | None = None,
+              scale: float | None = None, unit: str = "") -> ca.SX:
+        """A continuous state; its derivative is given with `set_dynamics`."""
+        return self._declare("state", name, lb=lb, ub=ub, init=init, scale=scale, unit=unit)
+
+    def control(self, name: str, lb: float = -INF, ub: float = INF, init: float | None = None,
+                scale: float | None = None, hold: int = 1, unit: str = "") -> ca.SX:
+        """A control input, piecewise constant, held over `hold` grid intervals."""
+        if int(hold) != hold or hold < 1:
+            raise ProblemError(f"control {name!r}: hold must be a positive integer, got {hold}")
+        return self._declare("control", name, lb=lb, ub=ub, init=init, scale=scale,
+                             hold=int(hold), unit=unit)
+
+    def design(self, name: str, group: str = "plant", lb: float = -INF, ub: float = INF,
+               init: float | None = None, scale: float | None = None, unit: str = "") -> ca.SX:
+        """A static design variable shared by all scenarios, in a named group (plant, control)."""
+        if not isinstance(group, str) or not group.isidentifier():
+            raise ProblemError(f"design {name!r}: group {group!r} is not an identifier")
+        if init is None:
+            finite = [v for v in (lb, ub) if math.isfinite(v)]
+            init = sum(finite) / len(finite) if len(finite) == 2 else (finite[0] if finite else 0)
+        if not lb <= init <= ub:
+            raise ProblemError(f"design {name!r}: initial value {init:g} is outside [{lb:g}, {ub:g}]")
+        if group not in self.design_groups:
+            self.design_groups.append(group)
+        return self._declare("design", name, lb=lb, ub=ub, init=init, scale=scale, group=group,
+                             unit=unit)
+
+    def parameter(self, name: str, value: float, unit: str = "") -> ca.SX:
+        """A fixed parameter (an NLP parameter: changing it needs no rebuild)."""
+        return self._declare("parameter", name, init=value, unit=unit)
+
+    def data(self, name: str, unit: str = "") -> ca.SX:
+        """A time-series input whose values each scenario gives; sampled on the grid."""
+        return self._declare("data", name, unit=unit)
+
+    # ---- symbols for boundary terms -----------------------------------------------------
+    def _state_name(self, x: ca.SX | str) -> str:
+        name = x if isinstance(x, str) else (x.name() if x.is_symbolic() else None)
+        if name is None or name not in self.variables or self.variables[name].kind != "state":
+            raise ProblemError(f"{x!r} is not a declared state")
+        return name
+
+    def initial(self, x: ca.SX | str) -> ca.SX:
+        """Symbol of state x at the initial time of a scenario."""
+        n = self._state_name(x)
+        return self._x0.setdefault(n, ca.SX.sym(n + "_0"))
+
+    def final(self, x: ca.SX | str) -> ca.SX:
+        """Symbol of state x at the final time of a scenario."""
+        n = self._state_name(x)
+        return self._xf.setdefault(n, ca.SX.sym(n + "_f"))
+
+    # ---- equations ------------------------------------------------------------------------
+    def set_dynamics(self, x: ca.SX | str | Mapping, rhs: Any = None) -> None:
+        """Set dx/dt = rhs for a state (or for several: a mapping state -> rhs)."""
+        if isinstance(x, Mapping):
+            for k, v in x.items():
+                self.set_dynamics(k, v)
+            return
+        n = self._state_name(x)
+        self._rhs[n] = self._scalar_expr(f"dynamics of {n!r}", rhs)
+
+    def _scalar_expr(self, what: str, expr: Any) -> ca.SX:
+        e = ca.SX(expr) if not isinstance(expr, ca.SX) else expr
+        if e.numel() != 1:
+            raise ProblemError(f"{what}: expected a scalar expression, got shape {e.shape}")
+        return e
+
+    def _vector(self, what: str, expr: Any) -> ca.SX:
+        if isinstance(expr, (list, tuple)):
+            expr = ca.vertcat(*expr)
+        e = ca.SX(expr) if not isinstance(expr, ca.SX) else expr
+        if e.numel() == 0:
+            raise ProblemError(f"{what}: empty expression")
+        return ca.vec(e)
+
+    def _scenario_names(self, what: str, scenarios: Sequence[str] | str | None):
+        if scenarios is None:
+            return None
+        if isinstance(scenarios, str):
+            scenarios = (scenarios,)
+        return tuple(scenarios)
+
+    def _bound_array(self, what: str, value: Any, n: int, default: float) -> np.ndarray:
+        a = np.full(n, default) if value is None else np.asarray(value, dtype=float).ravel()
+        if a.size == 1:
+            a = np.full(n, float(a[0]))
+        if a.size != n:
+            raise ProblemError(f"{what}: bound has {a.size} entries, the expression has {n}")
+        if np.isnan(a).any():
+            raise ProblemError(f"{what}: bound is NaN")
+        return a
+
+    def _constraint(self, kind: str, name: str, expr: Any, lb: Any, ub: Any, scale: Any,
+                    scenarios: Any) -> None:
+        what = f"{kind} constraint {name!r}"
+        if any(c.name == name for c in self.constraints):
+            raise ProblemError(f"{what}: the name is already used")
+        e = self._vector(what, expr)
+        n = int(e.numel())
+        lo = self._bound_array(what, lb, n, -INF)
+        hi = self._bound_array(what, ub, n, INF)
+        bad = np.nonzero(lo > hi)[0]
+        if bad.size:
+            i = int(bad[0])
+            raise ProblemError(f"{what}: lower bound {lo[i]:g} is above upper bound {hi[i]:g}")
+        if scale is None:
+            mags = np.where(np.isfinite(lo), np.abs(lo), 0.0)
+            mags = np.maximum(mags, np.where(np.isfinite(hi), np.abs(hi), 0.0))
+            sc = np.where(mags > 0, mags, 1.0)
+        else:
+            sc = self._bound_array(what, scale, n, 1.0)
+            if (sc <= 0).any() or not np.isfinite(sc).all():
+                raise ProblemError(f"{what}: scale must be positive and finite")
+        self.constraints.append(
+            Constraint(name, kind, e, lo, hi, sc, self._scenario_names(what, scenarios))
+        )
+
+    def path_constraint(self, name: str, expr: Any, lb: Any = None, ub: Any = None,
+                        scale: Any = None, scenarios: Sequence[str] | str | None = None) -> None:
+        """lb <= expr(x, u, design, p, data, t) <= ub at every grid point."""
+        self._constraint("path", name, expr, lb, ub, scale, scenarios)
+
+    def boundary_constraint(self, name: str, expr: Any, lb: Any = None, ub: Any = None,
+                            scale: Any = None,
+                            scenarios: Sequence[str] | str | None = None) -> None:
+        """lb <= expr(initial(x), final(x), design, p, tf) <= ub, once per scenario."""
+        self._constraint("boundary", name, expr, lb, ub, scale, scenarios)
+
+    def design_constraint(self, name: str, expr: Any, lb: Any = None, ub: Any = None,
+                          scale: Any = None) -> None:
+        """lb <= expr(design, p) <= ub, once for the whole problem."""
+        self._constraint("design", name, expr, lb, ub, scale, None)
+
+    def lagrange(self, name: str, expr: Any, weight: float = 1.0,
+                 scenarios: Sequence[str] | str | None = None) -> None:
+        """Cost term weight * integral of expr(x, u, design, p, data, t) dt over each scenario."""
+        self._cost("lagrange", name, expr, weight, scenarios)
+
+    def mayer(self, name: str, expr: Any, weight: float = 1.0,
+              scenarios: Sequence[str] | str | None = None) -> None:
+        """Cost term weight * expr(initial(x), final(x), design, p, tf) in each scenario."""
+        self._cost("mayer", name, expr, weight, scenarios)
+
+    def _cost(self, kind, name, expr, weight, scenarios) -> None:
+        if any(c.name == name for c in self.costs):
+            raise ProblemError(f"cost term {name!r}: the name is already used")
+        w = float(weight)
+        if not math.isfinite(w):
+            raise ProblemError(f"cost term {name!r}: weight is not finite")
+        e = self._scalar_expr(f"cost term {name!r}", expr)
+        self.costs.append(CostTerm(name, kind, e, w, self._scenario_names(name, scenarios)))
+
+    def scenario(self, name: str, tf: float, N: int, **kw: Any) -> Scenario:
+        """Add a scenario (see `Scenario` for the keywords)."""
+        if any(s.name == name for s in self.scenarios):
+            raise ProblemError(f"scenario {name!r}: the name is already used")
+        sc = Scenario(name=name, tf=tf, N=N, **kw)
+        self.scenarios.append(sc)
+        return sc
+
+    # ---- views used by transcriptions ----------------------------------------------------
+    def of_kind(self, kind: str) -> list[Variable]:
+        return [v for v in self.variables.values() if v.kind == kind]
+
+    @property
+    def states(self) -> list[Variable]:
+        return self.of_kind("state")
+
+    @property
+    def controls(self) -> list[Variable]:
+        return self.of_kind("control")
+
+    @property
+    def designs(self) -> list[Variable]:
+        return self.of_kind("design")
+
+    @property
+    def parameters(self) -> list[Variable]:
+        return self.of_kind("parameter")
+
+    @property
+    def data_inputs(self) -> list[Variable]:
+        return self.of_kind("data")
+
+    def syms(self, kind: str) -> ca.SX:
+        return ca.vertcat(*[v.sym for v in self.of_kind(kind)]) if self.of_kind(kind) else ca.SX(0, 1)
+
+    def boundary_syms(self) -> tuple[ca.SX, ca.SX]:
+        """Vectors of initial and final state symbols, one per state, in state order."""
+        x0 = ca.vertcat(*[self.initial(v.name) for v in self.states])
+        xf = ca.vertcat(*[self.final(v.name) for v in self.states])
+        return x0, xf
+
+    def rhs(self) -> ca.SX:
+        missing = [v.name for v in self.states if v.name not in self._rhs]
+        if missing:
+            raise ProblemError(f"state {missing[0]!r} has no dynamics")
+        return ca.vertcat(*[self._rhs[v.name] for v in self.states])
+
+    def validate(self) -> None:
+        """Check the definition as a whole; raise ProblemError naming the first fault."""
+        if not self.states:
+            raise ProblemError(f"problem {self.name!r}: no state declared")
+        if not self.scenarios:
+            raise ProblemError(f"problem {self.name!r}: no scenario declared")
+        self.rhs()
+        names = {s.name for s in self.scenarios}
+        for item in [*self.costs, *self.constraints]:
+            for s in item.scenarios or ():
+                if s not in names:
+                    raise ProblemError(f"{item.name!r}: unknown scenario {s!r}")
+        allowed = self._allowed_symbols()
+        for item, where in [(c, "path") for c in self.constraints if c.kind == "path"] + [
+            (c, "lagrange") for c in self.costs if c.kind == "lagrange"
+        ] + [(c, "boundary") for c in self.constraints if c.kind == "boundary"] + [
+            (c, "mayer") for c in self.costs if c.kind == "mayer"
+        ] + [(c, "design") for c in self.constraints if c.kind == "design"]:
+            self._check_free(item.name, item.expr, allowed[where])
+        for n, e in self._rhs.items():
+            self._check_free(f"dynamics of {n!r}", e, allowed["path"])
+        if not self.costs:
+            raise ProblemError(f"problem {self.name!r}: no cost term")
+        for s in self.scenarios:
+            self._validate_scenario(s)
+
+    def _allowed_symbols(self) -> dict[str, set[str]]:
+        by_kind = {k: {v.name for v in self.of_kind(k)} for k in
+                   ("state", "control", "design", "parameter", "data")}
+        inner = by_kind["state"] | by_kind["control"] | by_kind["design"] | by_kind["parameter"]
+        inner |= by_kind["data"] | {"t"}
+        ends = {s.name() for s in self._x0.values()} | {s.name() for s in self._xf.values()}
+        ends |= by_kind["design"] | by_kind["parameter"] | {"tf"}
+        return {"path": inner, "lagrange": inner, "boundary": ends, "mayer": ends,
+                "design": by_kind["design"] | by_kind["parameter"]}
+
+    @staticmethod
+    def _check_free(what: str, expr: ca.SX, allowed: set[str]) -> None:
+        for s in ca.symvar(expr):
+            if s.name() not in allowed:
+                raise ProblemError(f"{what}: symbol {s.name()!r} is not allowed here")
+
+    def _validate_scenario(self, s: Scenario) -> None:
+        w = f"scenario {s.name!r}"
+        if int(s.N) != s.N or s.N <= 0:
+            raise ProblemError(f"{w}: N must be a positive integer, got {s.N}")
+        if not (math.isfinite(s.tf) and s.tf > s.t0):
+            raise ProblemError(f"{w}: tf must be finite and greater than t0, got {s.tf}")
+        if not math.isfinite(s.weight) or s.weight < 0:
+            raise ProblemError(f"{w}: weight must be finite and non-negative")
+        if s.mesh is not None:
+            m = np.asarray(s.mesh, dtype=float)
+            if m.shape != (s.N,) or not (m > 0).all() or not np.isfinite(m).all():
+                raise ProblemError(f"{w}: mesh must hold N positive interval widths")
+        if s.free_tf:
+            lo, hi = _check_bounds(f"{w} tf_bounds", *s.tf_bounds)
+            if not lo <= s.tf <= hi:
+                raise ProblemError(f"{w}: the guess tf = {s.tf} is outside tf_bounds")
+            if self.data_inputs:
+                raise ProblemError(f"{w}: data inputs need a fixed final time")
+        for n in self.data_inputs:
+            if n.name not in s.data:
+                raise ProblemError(f"{w}: no values given for data input {n.name!r}")
+        for key, kinds in (("data", ("data",)), ("parameters", ("parameter",)),
+                           ("initial", ("state",)), ("final", ("state",)),
+                           ("bounds", ("state", "control")),
+                           ("guess", ("state", "control", "design"))):
+            for n in getattr(s, key):
+                v = self.variables.get(n)
+                if v is None or v.kind not in kinds:
+                    raise ProblemError(f"{w}.{key}: {n!r} is not a declared {'/'.join(kinds)}")
+        for n, (lo, hi) in s.bounds.items():
+            _check_bounds(f"{w}.bounds.{n}", lo, hi)
+        for key in ("initial", "final", "parameters"):
+            for n, v in getattr(s, key).items():
+                if not math.isfinite(float(v)):
+                    raise ProblemError(f"{w}.{key}.{n}: value {v} is not finite")

@@ -1,0 +1,190 @@
+"""The result of a solve: design by name, trajectories, cost terms, status and diagnostics."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .nlp import ScenarioLayout, TranscribedNLP
+
+
+@dataclass
+class ScenarioTrajectory:
+    """One scenario's solution: grid, states at the grid, controls per interval, interior values."""
+
+    name: str
+    t: np.ndarray
+    tf: float
+    states: dict[str, np.ndarray]
+    controls: dict[str, np.ndarray]  # per interval (length N)
+    X: np.ndarray
+    Xc: np.ndarray
+    U: np.ndarray  # (nu, N)
+
+
+class Solution:
+    """What a solve found; `to_dict()` is what result files hold."""
+
+    def __init__(self, nlp: TranscribedNLP, w: np.ndarray, stats: dict, p: np.ndarray,
+                 lbw: np.ndarray, ubw: np.ndarray, lbg: np.ndarray, ubg: np.ndarray,
+                 lam_x: np.ndarray, lam_g: np.ndarray, time_build_s: float, time_solve_s: float,
+                 dropped_rows: np.ndarray | None = None, interrupted: bool = False) -> None:
+        self.nlp, self.w, self.stats, self.p = nlp, w, stats, p
+        self.lbw, self.ubw, self.lbg, self.ubg = lbw, ubw, lbg, ubg
+        self.lam_x, self.lam_g = lam_x, lam_g
+        self.time_build_s, self.time_solve_s = time_build_s, time_solve_s
+        self.dropped_rows = np.zeros(0, int) if dropped_rows is None else dropped_rows
+        self.interrupted = interrupted
+        self.status: str = str(stats.get("return_status", "unknown"))
+        self.success: bool = bool(stats.get("success", False)) and not interrupted
+        self.iterations: int = int(stats.get("iter_count", 0) or 0)
+        vals = nlp.unpack(w)
+        self.design: dict[str, float] = {
+            v.name: float(x) for v, x in zip(nlp.designs, vals["design"])
+        }
+        self.scenarios: dict[str, ScenarioTrajectory] = {}
+        for lay in nlp.layouts:
+            v = vals["scenarios"][lay.scenario.name]
+            U = nlp.control_on_intervals(lay, v["U"])
+            self.scenarios[lay.scenario.name] = ScenarioTrajectory(
+                lay.scenario.name, v["t"], v["tf"],
+                {s.name: v["X"][i] for i, s in enumerate(nlp.states)},
+                {c.name: U[j] for j, c in enumerate(nlp.controls)}, v["X"], v["Xc"], U)
+        terms = nlp.term_function(w, p)
+        terms = [terms] if not isinstance(terms, (list, tuple)) else terms
+        names = [c.name for c in nlp.lagrange_terms] + [c.name for c in nlp.mayer_terms]
+        self.objective_terms: dict[str, dict[str, float]] = {}
+        self.objective = 0.0
+        for lay, tv in zip(nlp.layouts, terms):
+            tv = np.array(tv).ravel()
+            sc = lay.scenario
+            applies = [nlp._applies(c, sc) for c in nlp.lagrange_terms + nlp.mayer_terms]
+            self.objective_terms[sc.name] = {
+                n: float(x) for n, x, a in zip(names, tv, applies) if a
+            }
+            self.objective += sc.weight * float(tv.sum())
+        self._g = np.array(nlp.g_function()(w, p)).ravel()
+
+    # ---- trajectories ------------------------------------------------------------------
+    def _layout(self, scenario: str) -> ScenarioLayout:
+        for lay in self.nlp.layouts:
+            if lay.scenario.name == scenario:
+                return lay
+        raise KeyError(f"no scenario {scenario!r}")
+
+    def interpolate(self, scenario: str, t: np.ndarray) -> np.ndarray:
+        """States (nx, len(t)) at times t, by the scheme's own polynomial inside each interval."""
+        tr = self.scenarios[scenario]
+        nlp = self.nlp
+        t = np.atleast_1d(np.asarray(t, float))
+        grid = tr.t
+        k = np.clip(np.searchsorted(grid, t, side="right") - 1, 0, len(grid) - 2)
+        out = np.zeros((nlp.nx, t.size))
+        d = self.design_array()
+        pvec = self._scenario_params(scenario)
+        lay = self._layout(scenario)
+        data = nlp.sample_data(lay.scenario, grid) if nlp.nw else np.zeros((0, grid.size))
+        for kk in np.unique(k):
+            sel = k == kk
+            h = grid[kk + 1] - grid[kk]
+            u = tr.U[:, kk]
+            f0 = np.array(nlp.f(tr.X[:, kk], u, d, pvec, data[:, kk], grid[kk])).ravel()
+            f1 = np.array(nlp.f(tr.X[:, kk + 1], u, d, pvec, data[:, kk + 1], grid[kk + 1])).ravel()
+            s = (t[sel] - grid[kk]) / h
+            out[:, sel] = nlp.transcription.interpolate(s, h, tr.X[:, kk], tr.X[:, kk + 1],
+                                                        tr.Xc[:, :, kk], f0, f1)
+        return out
+
+    def design_array(self) -> np.ndarray:
+        return np.array([self.design[v.name] for v in self.nlp.designs], float)
+
+    def _scenario_params(self, scenario: str) -> np.ndarray:
+        i = self._layout(scenario).index
+        n = self.nlp.np_
+        return self.p[n * (1 + i): n * (2 + i)]
+
+    def parameters(self, scenario: str) -> dict[str, float]:
+        return {v.name: float(x) for v, x in zip(self.nlp.params, self._scenario_params(scenario))}
+
+    def guess_source(self) -> dict:
+        """This solution as an initial guess for another NLP of the same problem (any grid)."""
+        src: dict[str, Any] = {"__design__": dict(self.design)}
+        for name, tr in self.scenarios.items():
+            entry: dict[str, Any] = {"tf": tr.tf}
+            for i, s in enumerate(self.nlp.states):
+                entry[s.name] = (lambda tt, i=i, name=name: self.interpolate(name, tt)[i])
+            for j, c in enumerate(self.nlp.controls):
+                entry[c.name] = (lambda tt, j=j, tr=tr: tr.U[j][np.clip(
+                    np.searchsorted(tr.t, tt, side="right") - 1, 0, tr.U.shape[1] - 1)])
+            src[name] = entry
+        return src
+
+    # ---- diagnostics -------------------------------------------------------------------
+    def violations(self) -> np.ndarray:
+        """Physical constraint violation of each row (0 where satisfied or dropped)."""
+        g = self._g
+        v = np.maximum(np.maximum(self.lbg - g, g - self.ubg), 0.0)
+        v = np.where(np.isnan(v), np.inf, v)
+        v[self.dropped_rows] = 0.0
+        return v * self.nlp.g_scale
+
+    def max_violation_by_group(self) -> dict[str, float]:
+        v = self.violations()
+        G = self.nlp.constraints
+        return {name: float(v[G.block_indices(name)].max(initial=0.0))
+                for name in G.block_names()}
+
+    @property
+    def max_violation(self) -> float:
+        v = self.violations()
+        return float(v.max(initial=0.0))
+
+    def worst_violations(self, k: int = 10, tol: float = 0.0) -> list[dict]:
+        """The k largest constraint violations, each named (group, component, scenario, time)."""
+        v = self.violations()
+        order = np.argsort(-v)[:k]
+        return [{**self.nlp.constraints.entry(int(i)), "index": int(i), "violation": float(v[i]),
+                 "name": self.nlp.constraints.name(int(i))} for i in order if v[i] > tol]
+
+    def designs_at_bounds(self, rel_tol: float = 1e-6) -> list[dict]:
+        out = []
+        for k, i in enumerate(self.nlp.design_perm):
+            v = self.nlp.designs[i]
+            x = self.design[v.name]
+            span = max(abs(v.ub - v.lb), 1.0) if math.isfinite(v.ub - v.lb) else max(abs(x), 1.0)
+            lo, hi = self.lbw[k] * self.nlp.d_scale[i], self.ubw[k] * self.nlp.d_scale[i]
+            if lo == hi:
+                continue
+            for side, b in (("lower", lo), ("upper", hi)):
+                if math.isfinite(b) and abs(x - b) <= rel_tol * span:
+                    out.append({"name": v.name, "group": v.group, "bound": side, "value": x})
+        return out
+
+    def to_dict(self) -> dict:
+        return {
+            "problem": self.nlp.problem.name,
+            "status": self.status,
+            "success": self.success,
+            "interrupted": self.interrupted,
+            "objective": self.objective,
+            "objective_terms": self.objective_terms,
+            "design": self.design,
+            "iterations": self.iterations,
+            "time_build_s": self.time_build_s,
+            "time_solve_s": self.time_solve_s,
+            "transcription": repr(self.nlp.transcription),
+            "final_times": {n: tr.tf for n, tr in self.scenarios.items()},
+            "max_violation": self.max_violation,
+            "max_violation_by_group": self.max_violation_by_group(),
+            "worst_violations": [] if self.success else self.worst_violations(10),
+            "designs_at_bounds": self.designs_at_bounds(),
+            "dropped_constraints": [self.nlp.constraints.name(int(i)) for i in self.dropped_rows],
+        }
+
+    def __repr__(self) -> str:
+        return (f"Solution({self.status}, J={self.objective:.6g}, iter={self.iterations}, "
+                f"design={self.design})")

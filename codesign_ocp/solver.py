@@ -1,0 +1,172 @@
+"""IPOPT through CasADi's `nlpsol`: options passthrough, fixed designs, warm start, timing."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .errors import ProblemError
+from .nlp import TranscribedNLP
+from .solution import Solution
+
+DEFAULT_IPOPT = {
+    "ipopt.tol": 1e-8,
+    "ipopt.max_iter": 3000,
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "print_time": False,
+}
+
+
+def _ipopt_options(options: Mapping[str, Any] | None) -> dict:
+    """Merge user options over the defaults; bare IPOPT names get the 'ipopt.' prefix."""
+    opts = dict(DEFAULT_IPOPT)
+    casadi_keys = {"expand", "print_time", "iteration_callback", "record_time", "error_on_fail",
+                   "iteration_callback_step", "bound_consistency", "calc_lam_p", "verbose"}
+    for k, v in (options or {}).items():
+        key = k if (k in casadi_keys or k.startswith("ipopt.")) else f"ipopt.{k}"
+        opts[key] = v
+    return opts
+
+
+class Solver:
+    """Solves a `TranscribedNLP` with IPOPT; the nlpsol object is built once per option set."""
+
+    def __init__(self, nlp: TranscribedNLP, options: Mapping[str, Any] | None = None,
+                 expand: bool = True) -> None:
+        self.nlp = nlp
+        self.options = _ipopt_options(options)
+        self.options.setdefault("expand", expand)
+        self._solvers: dict[bool, ca.Function] = {}
+        self._jac_sp: ca.Sparsity | None = None
+        self.time_setup_s = 0.0
+
+    def function(self, warm: bool = False) -> ca.Function:
+        """The nlpsol object (a second one, with IPOPT's warm-start options, for warm starts)."""
+        if warm not in self._solvers:
+            opts = dict(self.options)
+            if warm:
+                opts.update({"ipopt.warm_start_init_point": "yes",
+                             "ipopt.warm_start_bound_push": 1e-9,
+                             "ipopt.warm_start_mult_bound_push": 1e-9,
+                             "ipopt.mu_init": 1e-6})
+            t = time.perf_counter()
+            self._solvers[warm] = ca.nlpsol("codesign", "ipopt", self.nlp.nlp_dict(), opts)
+            self.time_setup_s += time.perf_counter() - t
+        return self._solvers[warm]
+
+    def jacobian_sparsity(self) -> ca.Sparsity:
+        if self._jac_sp is None:
+            gf = ca.Function("g", [self.nlp.w, self.nlp.P], [self.nlp.g])
+            self._jac_sp = gf.sparsity_jac(0, 0)
+        return self._jac_sp
+
+    def solve(self, guess: Any = None, fixed: Mapping[str, float] | None = None,
+              parameters: Mapping[str, float] | None = None,
+              design_bounds: Mapping[str, tuple[float, float]] | None = None,
+              warm_start: Solution | None = None) -> Solution:
+        """Solve once.
+
+        guess: None, a Solution/Simulation (interpolated), a mapping for `initial_guess`, or a
+        scaled NLP vector. fixed: design values held constant (their group is then not searched);
+        constraint rows that no longer depend on any free variable are dropped, so a constraint
+        active at the fixed value cannot make the rest infeasible by round-off.
+        warm_start: a previous Solution of this NLP: its point and multipliers seed IPOPT.
+        """
+        nlp = self.nlp
+        lbw, ubw = nlp.lbw.copy(), nlp.ubw.copy()
+        names = [v.name for v in nlp.designs]
+        pos = {names[i]: k for k, i in enumerate(nlp.design_perm)}
+        for n, (lo, hi) in (design_bounds or {}).items():
+            if n not in pos:
+                raise ProblemError(f"design_bounds: unknown design variable {n!r}")
+            s = nlp.d_scale[names.index(n)]
+            lbw[pos[n]], ubw[pos[n]] = lo / s, hi / s
+        for n, v in (fixed or {}).items():
+            if n not in pos:
+                raise ProblemError(f"fixed: unknown design variable {n!r}")
+            s = nlp.d_scale[names.index(n)]
+            lbw[pos[n]] = ubw[pos[n]] = float(v) / s
+        lbg, ubg = nlp.lbg.copy(), nlp.ubg.copy()
+        dropped = self._constant_rows(lbw, ubw) if fixed else np.zeros(0, int)
+        lbg[dropped], ubg[dropped] = -np.inf, np.inf
+
+        if warm_start is not None:
+            w0 = warm_start.w
+        elif isinstance(guess, np.ndarray) and guess.ndim == 1:
+            w0 = guess
+        else:
+            w0 = nlp.initial_guess(guess)
+        w0 = np.clip(w0, lbw, ubw)
+        pvec = nlp.parameter_vector(dict(parameters or {}))
+        args = {"x0": w0, "lbx": lbw, "ubx": ubw, "lbg": lbg, "ubg": ubg, "p": pvec}
+        if warm_start is not None:
+            args["lam_x0"], args["lam_g0"] = warm_start.lam_x, warm_start.lam_g
+        solver = self.function(warm=warm_start is not None)
+        t = time.perf_counter()
+        interrupted = False
+        try:
+            res = solver(**args)
+        except KeyboardInterrupt:
+            interrupted = True
+            res = None
+        t_solve = time.perf_counter() - t
+        stats = dict(solver.stats())
+        if res is None:
+            res = {"x": w0, "f": np.nan, "g": np.full(nlp.g.numel(), np.nan),
+                   "lam_x": np.zeros(w0.size), "lam_g": np.zeros(nlp.g.numel())}
+            stats["return_status"] = "User_Requested_Stop"
+            stats["success"] = False
+        return Solution(
+            nlp, np.array(res["x"]).ravel(), stats, pvec, lbw, ubw, lbg, ubg,
+            lam_x=np.array(res["lam_x"]).ravel(), lam_g=np.array(res["lam_g"]).ravel(),
+            time_build_s=nlp.time_build_s + self.time_setup_s, time_solve_s=t_solve,
+            dropped_rows=dropped, interrupted=interrupted,
+        )
+
+    def _constant_rows(self, lbw: np.ndarray, ubw: np.ndarray) -> np.ndarray:
+        """Constraint rows whose every variable is fixed (lbw == ubw)."""
+        sp = self.jacobian_sparsity()
+        free = lbw < ubw
+        row, col = sp.get_triplet()
+        row, col = np.asarray(row, int), np.asarray(col, int)
+        has_free = np.zeros(sp.size1(), bool)
+        np.logical_or.at(has_free, row[free[col]], True)
+        return np.nonzero(~has_free)[0]
+
+
+def solve(nlp: TranscribedNLP, options: Mapping[str, Any] | None = None, **kw: Any) -> Solution:
+    """Build a Solver with IPOPT `options` and solve once (see `Solver.solve`)."""
+    return Solver(nlp, options).solve(**kw)
+
+
+def continuation(solver: Solver, parameter: str, values: list[float], guess: Any = None,
+                 callback: Callable[[float, Solution], None] | None = None,
+                 **kw: Any) -> list[Solution]:
+    """Solve a sequence with one parameter stepped through `values`, each warm-started.
+
+    Typical use: a smoothing sharpness raised step by step until the law is nearly exact.
+    Stops at the first failed step (its solution is the last in the list).
+    """
+    if parameter not in {v.name for v in solver.nlp.params}:
+        raise ProblemError(f"continuation: {parameter!r} is not a declared parameter")
+    sols: list[Solution] = []
+    params = dict(kw.pop("parameters", {}) or {})
+    for v in values:
+        if not math.isfinite(v):
+            raise ProblemError(f"continuation: value {v} of {parameter!r} is not finite")
+        params[parameter] = v
+        prev = sols[-1] if sols else None
+        sol = solver.solve(guess=guess if prev is None else None, warm_start=prev,
+                           parameters=params, **kw)
+        sols.append(sol)
+        if callback:
+            callback(v, sol)
+        if not sol.success:
+            break
+    return sols
