@@ -13,3 +13,20 @@ class ProblemError(CodesignError, ValueError):
 
 class SolveError(CodesignError):
     """A solve could not be carried out (not: did not converge, which is a status)."""
+
+
+class InputError(CodesignError):
+    """A user input file or option is wrong: one line naming the file, the place and the fault."""
+
+    def __init__(self, message: str, file: str | None = None, location: str | None = None,
+                 line: int | None = None) -> None:
+        self.file, self.location, self.line, self.message = file, location, line, message
+        super().__init__(str(self))
+
+    def __str__(self) -> str:
+        where = self.file or "<input>"
+        if self.line is not None:
+            where += f":{self.line}"
+        if self.location:
+            where += f": {self.location}"
+        return f"{where}: {self.message}"
