@@ -1,0 +1,74 @@
+"""What every co-design strategy returns, and the registry of strategies by name."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..errors import ProblemError
+from ..problem import Problem
+from ..solution import Solution
+
+
+@dataclass
+class StrategyResult:
+    """The outcome of a strategy: final design, its cost on the full problem, status, timing.
+
+    `solution` is the full problem's Solution at the final design (what result files and plots
+    show); `stages` lists each sub-solve (name, status, objective, iterations, time).
+    """
+
+    strategy: str
+    solution: Solution
+    success: bool
+    status: str
+    iterations: int
+    time_s: float
+    stages: list[dict] = field(default_factory=list)
+
+    @property
+    def objective(self) -> float:
+        return self.solution.objective
+
+    @property
+    def design(self) -> dict[str, float]:
+        return self.solution.design
+
+    def to_dict(self) -> dict:
+        d = self.solution.to_dict()
+        d.update({"strategy": self.strategy, "status": self.status, "success": self.success,
+                  "iterations": self.iterations, "time_s": self.time_s, "stages": self.stages})
+        return d
+
+
+StrategyFn = Callable[..., StrategyResult]
+STRATEGIES: dict[str, StrategyFn] = {}
+
+
+def register(name: str) -> Callable[[StrategyFn], StrategyFn]:
+    def deco(fn: StrategyFn) -> StrategyFn:
+        STRATEGIES[name] = fn
+        return fn
+
+    return deco
+
+
+def stage_summary(name: str, sol: Solution) -> dict:
+    return {"stage": name, "status": sol.status, "success": sol.success,
+            "objective": sol.objective, "iterations": sol.iterations,
+            "time_build_s": sol.time_build_s, "time_solve_s": sol.time_solve_s}
+
+
+def run_strategy(name: str, problem: Problem, transcription: Mapping[str, Any] | None = None,
+                 solver_options: Mapping[str, Any] | None = None, **options: Any
+                 ) -> StrategyResult:
+    """Run the strategy `name` on `problem` (transcription: scheme, degree; IPOPT options)."""
+    fn = STRATEGIES.get(name)
+    if fn is None:
+        raise ProblemError(f"unknown strategy {name!r}; choose one of " + ", ".join(STRATEGIES))
+    t = time.perf_counter()
+    res = fn(problem, dict(transcription or {}), dict(solver_options or {}), **options)
+    res.time_s = time.perf_counter() - t
+    return res
