@@ -28,8 +28,15 @@ def brachistochrone(N: int = 100) -> Problem:
     g = p.parameter("g", 9.80665)
     p.set_dynamics({x: v * ca.sin(th), y: v * ca.cos(th), v: g * ca.cos(th)})
     p.mayer("time", p.final_time)
-    p.scenario("slide", tf=2.0, N=N, free_tf=True, tf_bounds=(0.1, 10.0),
-               initial={"x": 0, "y": 0, "v": 0}, final={"x": 10, "y": 5})
+    p.scenario(
+        "slide",
+        tf=2.0,
+        N=N,
+        free_tf=True,
+        tf_bounds=(0.1, 10.0),
+        initial={"x": 0, "y": 0, "v": 0},
+        final={"x": 10, "y": 5},
+    )
     return p
 
 
@@ -54,13 +61,22 @@ def cart_pole(N: int = 100) -> Problem:
     ell, g = p.parameter("l", 0.5), p.parameter("g", 9.81)
     c, s = ca.cos(q2), ca.sin(q2)
     a1 = (ell * m2 * s * w2**2 + F + m2 * g * c * s) / (m1 + m2 * (1 - c**2))
-    a2 = -(ell * m2 * c * s * w2**2 + F * c + (m1 + m2) * g * s) / (ell * m1 + ell * m2 * (1 - c**2))
+    a2 = -(ell * m2 * c * s * w2**2 + F * c + (m1 + m2) * g * s) / (
+        ell * m1 + ell * m2 * (1 - c**2)
+    )
     p.set_dynamics({q1: w1, q2: w2, w1: a1, w2: a2})
     p.lagrange("effort", F**2)
-    p.scenario("swing_up", tf=2.0, N=N, initial={"q1": 0, "q2": 0, "dq1": 0, "dq2": 0},
-               final={"q1": 1.0, "q2": math.pi, "dq1": 0, "dq2": 0},
-               guess={"q1": (np.array([0, 2.0]), np.array([0, 1.0])),
-                      "q2": (np.array([0, 2.0]), np.array([0, math.pi]))})
+    p.scenario(
+        "swing_up",
+        tf=2.0,
+        N=N,
+        initial={"q1": 0, "q2": 0, "dq1": 0, "dq2": 0},
+        final={"q1": 1.0, "q2": math.pi, "dq1": 0, "dq2": 0},
+        guess={
+            "q1": (np.array([0, 2.0]), np.array([0, 1.0])),
+            "q2": (np.array([0, 2.0]), np.array([0, math.pi])),
+        },
+    )
     return p
 
 

@@ -50,9 +50,16 @@ class IndexTable:
 
     def _arrays(self):
         if self._frozen is None:
-            cat = (lambda a, dt: np.concatenate(a) if a else np.zeros(0, dtype=dt))
-            self._frozen = (cat(self.group, object), cat(self.component, object),
-                            cat(self.scenario, object), cat(self.time, float))
+
+            def cat(a, dt):
+                return np.concatenate(a) if a else np.zeros(0, dtype=dt)
+
+            self._frozen = (
+                cat(self.group, object),
+                cat(self.component, object),
+                cat(self.scenario, object),
+                cat(self.time, float),
+            )
         return self._frozen
 
     def __len__(self) -> int:
@@ -60,8 +67,12 @@ class IndexTable:
 
     def entry(self, i: int) -> dict:
         g, c, s, t = (a[i] for a in self._arrays())
-        return {"group": g, "component": c, "scenario": s or None,
-                "time": None if np.isnan(t) else float(t)}
+        return {
+            "group": g,
+            "component": c,
+            "scenario": s or None,
+            "time": None if np.isnan(t) else float(t),
+        }
 
     def name(self, i: int) -> str:
         """A sentence naming entry i, e.g. 'defect of state xs at t = 12.3 s in scenario flight'."""
@@ -91,5 +102,6 @@ class IndexTable:
         return seen
 
     def block_indices(self, name: str) -> np.ndarray:
-        return np.concatenate([np.arange(a, b) for n, a, b in self.blocks if n == name]
-                              or [np.zeros(0, int)])
+        return np.concatenate(
+            [np.arange(a, b) for n, a, b in self.blocks if n == name] or [np.zeros(0, int)]
+        )

@@ -44,7 +44,9 @@ def evaluate_source(spec, t: np.ndarray, what: str) -> np.ndarray:
         try:
             out = np.full(np.shape(t), float(spec))
         except (TypeError, ValueError):
-            raise ProblemError(f"{what}: expected a number, a table (t, values) or a function")
+            raise ProblemError(
+                f"{what}: expected a number, a table (t, values) or a function"
+            ) from None
     if out.shape != np.shape(t):
         raise ProblemError(f"{what}: gives shape {out.shape}, expected {np.shape(t)}")
     if not np.isfinite(out).all():
@@ -83,8 +85,13 @@ class ScenarioLayout:
 class TranscribedNLP:
     """One NLP for all scenarios of a problem: symbolic parts, bounds, guess, names, scaling."""
 
-    def __init__(self, problem: Problem, scheme: str | Transcription = "radau", degree: int = 3,
-                 path_at_interior: bool = False) -> None:
+    def __init__(
+        self,
+        problem: Problem,
+        scheme: str | Transcription = "radau",
+        degree: int = 3,
+        path_at_interior: bool = False,
+    ) -> None:
         t_start = time.perf_counter()
         problem.validate()
         self.problem = problem
@@ -111,7 +118,11 @@ class TranscribedNLP:
         self.f = ca.Function("f", args, [pb.rhs()], names, ["xdot"])
         self.lagrange_terms = [c for c in pb.costs if c.kind == "lagrange"]
         self.mayer_terms = [c for c in pb.costs if c.kind == "mayer"]
-        L = ca.vertcat(*[c.expr for c in self.lagrange_terms]) if self.lagrange_terms else ca.SX(0, 1)
+        L = (
+            ca.vertcat(*[c.expr for c in self.lagrange_terms])
+            if self.lagrange_terms
+            else ca.SX(0, 1)
+        )
         self.L = ca.Function("L", args, [L], names, ["integrand"])
         self.interval = self.transcription.interval_function(self.f, self.L)
         x0, xf = pb.boundary_syms()
@@ -157,7 +168,7 @@ class TranscribedNLP:
 
         for si, sc in enumerate(pb.scenarios):
             N = sc.N
-            Ps = P[self.np_ * (1 + si): self.np_ * (2 + si)]
+            Ps = P[self.np_ * (1 + si) : self.np_ * (2 + si)]
             frac = sc.interval_fractions()
             cum = np.concatenate([[0.0], np.cumsum(frac)])
             cum[-1] = 1.0
@@ -176,8 +187,12 @@ class TranscribedNLP:
             t_guess = sc.t0 + (sc.tf - sc.t0) * cum
             # grid and interior states
             Xs = ca.MX.sym(f"X_{sc.name}", nx, N + 1)
-            x_sl = V.add("states", np.tile([v.name for v in self.states], N + 1), sc.name,
-                         np.repeat(t_guess, nx))
+            x_sl = V.add(
+                "states",
+                np.tile([v.name for v in self.states], N + 1),
+                sc.name,
+                np.repeat(t_guess, nx),
+            )
             w_parts.append(ca.vec(Xs))
             lo, hi = self._state_bounds(sc)
             lb_x, ub_x = np.tile(lo, (N + 1, 1)).T, np.tile(hi, (N + 1, 1)).T
@@ -188,15 +203,22 @@ class TranscribedNLP:
             lbw.append((lb_x / self.x_scale[:, None]).ravel(order="F"))
             ubw.append((ub_x / self.x_scale[:, None]).ravel(order="F"))
             Xcs = ca.MX.sym(f"Xc_{sc.name}", nx, nc * N)
-            t_int = (sc.t0 + (sc.tf - sc.t0) * (cum[:-1, None] + frac[:, None] * tr.interior_taus[None, :])).ravel()
-            xc_sl = V.add("interior", np.tile([v.name for v in self.states], nc * N), sc.name,
-                          np.repeat(t_int, nx))
+            t_int = (
+                sc.t0
+                + (sc.tf - sc.t0) * (cum[:-1, None] + frac[:, None] * tr.interior_taus[None, :])
+            ).ravel()
+            xc_sl = V.add(
+                "interior",
+                np.tile([v.name for v in self.states], nc * N),
+                sc.name,
+                np.repeat(t_int, nx),
+            )
             w_parts.append(ca.vec(Xcs))
             lbw.append(np.tile(lo / self.x_scale, nc * N))
             ubw.append(np.tile(hi / self.x_scale, nc * N))
             # controls, each with its own hold
             u_rows, u_sls, n_blocks = [], [], []
-            for j, cv in enumerate(self.controls):
+            for cv in self.controls:
                 nb = math.ceil(N / cv.hold)
                 Uj = ca.MX.sym(f"U_{cv.name}_{sc.name}", 1, nb)
                 sl = V.add("controls", cv.name, sc.name, t_guess[np.arange(nb) * cv.hold], nb)
@@ -219,9 +241,16 @@ class TranscribedNLP:
             defect, quad = Fm(Xp[:, :N], Xp[:, 1:], Xcp, U, Dphys, Ps, Wd, t0row, hrow)
             dscale = np.tile(self.x_scale, nc + 1)
             defect = defect / ca.repmat(ca.DM(dscale), 1, N)
-            d_sl = G.add("defects", np.tile([v.name for v in self.states], (nc + 1) * N), sc.name,
-                         np.repeat(t_guess[:-1, None] + np.diff(t_guess)[:, None]
-                                   * tr.defect_taus[None, :], nx, axis=1).ravel())
+            d_sl = G.add(
+                "defects",
+                np.tile([v.name for v in self.states], (nc + 1) * N),
+                sc.name,
+                np.repeat(
+                    t_guess[:-1, None] + np.diff(t_guess)[:, None] * tr.defect_taus[None, :],
+                    nx,
+                    axis=1,
+                ).ravel(),
+            )
             g_parts.append(ca.vec(defect))
             gsc.append(np.tile(dscale, N))
             lbg.append(np.zeros(defect.numel()))
@@ -232,8 +261,24 @@ class TranscribedNLP:
             pnames = [c.name for c in path]
             p_start = len(G)
             if path:
-                self._add_path(sc, path, G, g_parts, lbg, ubg, gsc, Xp, Xcp, U, Dphys, Ps, T, cum,
-                               frac, t_guess)
+                self._add_path(
+                    sc,
+                    path,
+                    G,
+                    g_parts,
+                    lbg,
+                    ubg,
+                    gsc,
+                    Xp,
+                    Xcp,
+                    U,
+                    Dphys,
+                    Ps,
+                    T,
+                    cum,
+                    frac,
+                    t_guess,
+                )
             p_sl = slice(p_start, len(G))
 
             # boundary constraints and Mayer terms
@@ -248,8 +293,13 @@ class TranscribedNLP:
                 gsc.append(sc_b)
                 lbg.append(np.concatenate([c.lb for c in bnd]) / sc_b)
                 ubg.append(np.concatenate([c.ub for c in bnd]) / sc_b)
-                G.add("boundary", np.concatenate([[c.name] * c.size for c in bnd]), sc.name,
-                      np.nan, int(sc_b.size))
+                G.add(
+                    "boundary",
+                    np.concatenate([[c.name] * c.size for c in bnd]),
+                    sc.name,
+                    np.nan,
+                    int(sc_b.size),
+                )
             b_sl = slice(b_start, len(G))
 
             # cost terms of this scenario (term weight applied, scenario weight not)
@@ -259,15 +309,31 @@ class TranscribedNLP:
                 terms.append(c.weight * qsum[k] if self._applies(c, sc) else ca.MX(0))
             for c in self.mayer_terms:
                 fm = ca.Function("mayer", self._end_args, [c.expr])
-                terms.append(c.weight * fm(x0, xf, Dphys, Ps, T) if self._applies(c, sc)
-                             else ca.MX(0))
+                terms.append(
+                    c.weight * fm(x0, xf, Dphys, Ps, T) if self._applies(c, sc) else ca.MX(0)
+                )
             tv = ca.vertcat(*terms)
             term_values.append(tv)
             objective = objective + sc.weight * ca.sum1(tv)
 
-            self.layouts.append(ScenarioLayout(
-                sc, si, tf_sl, x_sl, xc_sl, u_sls, n_blocks, d_sl, p_sl, b_sl, pnames,
-                [c.name for c in bnd], frac, cum))
+            self.layouts.append(
+                ScenarioLayout(
+                    sc,
+                    si,
+                    tf_sl,
+                    x_sl,
+                    xc_sl,
+                    u_sls,
+                    n_blocks,
+                    d_sl,
+                    p_sl,
+                    b_sl,
+                    pnames,
+                    [c.name for c in bnd],
+                    frac,
+                    cum,
+                )
+            )
 
         # design constraints, once
         dcon = [c for c in pb.constraints if c.kind == "design"]
@@ -281,8 +347,12 @@ class TranscribedNLP:
             lbg.append(np.concatenate([c.lb for c in dcon]) / sc_d)
             ubg.append(np.concatenate([c.ub for c in dcon]) / sc_d)
             self.design_constraint_slice = G.add(
-                "design_constraints", np.concatenate([[c.name] * c.size for c in dcon]), None,
-                np.nan, int(sc_d.size))
+                "design_constraints",
+                np.concatenate([[c.name] * c.size for c in dcon]),
+                None,
+                np.nan,
+                int(sc_d.size),
+            )
         self.design_constraints = dcon
 
         self.w = ca.vertcat(*w_parts)
@@ -311,15 +381,29 @@ class TranscribedNLP:
 
     def sample_data(self, sc: Scenario, t: np.ndarray) -> np.ndarray:
         """Data inputs of a scenario at times t: (nw, len(t))."""
-        return np.vstack([evaluate_source(sc.data[v.name], t, f"scenario {sc.name!r} data "
-                                          f"{v.name!r}") for v in self.data_inputs]) \
-            if self.nw else np.zeros((0, len(t)))
+        return (
+            np.vstack(
+                [
+                    evaluate_source(sc.data[v.name], t, f"scenario {sc.name!r} data {v.name!r}")
+                    for v in self.data_inputs
+                ]
+            )
+            if self.nw
+            else np.zeros((0, len(t)))
+        )
 
-    def _add_path(self, sc, path, G, g_parts, lbg, ubg, gsc, Xp, Xcp, U, Dphys, Ps, T, cum, frac,
-                  grid) -> None:
+    def _add_path(
+        self, sc, path, G, g_parts, lbg, ubg, gsc, Xp, Xcp, U, Dphys, Ps, T, cum, frac, grid
+    ) -> None:
         pb, tr, N = self.problem, self.transcription, sc.N
-        args = [pb.syms("state"), pb.syms("control"), pb.syms("design"), pb.syms("parameter"),
-                pb.syms("data"), pb.t]
+        args = [
+            pb.syms("state"),
+            pb.syms("control"),
+            pb.syms("design"),
+            pb.syms("parameter"),
+            pb.syms("data"),
+            pb.t,
+        ]
         e = ca.vertcat(*[c.expr for c in path])
         scale = np.concatenate([c.scale for c in path])
         fp = ca.Function("path", args, [e / ca.DM(scale)])
@@ -388,16 +472,22 @@ class TranscribedNLP:
             X = w[lay.X].reshape((self.nx, lay.N + 1), order="F")
             Xc = w[lay.Xc].reshape((self.nx, nc, lay.N), order="F")
             U = [w[sl] for sl in lay.U]
-            out["scenarios"][lay.scenario.name] = {"tf": tf, "X": X, "Xc": Xc, "U": U,
-                                                   "t": lay.grid(tf)}
+            out["scenarios"][lay.scenario.name] = {
+                "tf": tf,
+                "X": X,
+                "Xc": Xc,
+                "U": U,
+                "t": lay.grid(tf),
+            }
         return out
 
     def control_on_intervals(self, lay: ScenarioLayout, U_blocks: list[np.ndarray]) -> np.ndarray:
         """Controls per interval (nu, N) from the held blocks."""
         if not self.nu:
             return np.zeros((0, lay.N))
-        return np.vstack([U_blocks[j][np.arange(lay.N) // c.hold]
-                          for j, c in enumerate(self.controls)])
+        return np.vstack(
+            [U_blocks[j][np.arange(lay.N) // c.hold] for j, c in enumerate(self.controls)]
+        )
 
     def pack(self, design: np.ndarray, scenarios: dict[str, dict]) -> np.ndarray:
         """Scaled NLP vector from physical values (the inverse of `unpack`)."""
@@ -416,7 +506,9 @@ class TranscribedNLP:
     def interior_times(self, lay: ScenarioLayout, tf: float) -> np.ndarray:
         """Times of the interior state columns (n_interior, N)."""
         grid = lay.grid(tf)
-        return grid[:-1][None, :] + np.diff(grid)[None, :] * self.transcription.interior_taus[:, None]
+        return (
+            grid[:-1][None, :] + np.diff(grid)[None, :] * self.transcription.interior_taus[:, None]
+        )
 
     # ---- the initial guess -----------------------------------------------------------
     def initial_guess(self, source=None) -> np.ndarray:

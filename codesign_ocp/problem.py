@@ -1,4 +1,4 @@
-"""The co-design problem: what is optimized, declared symbolically, independent of any transcription.
+"""The co-design problem: what is optimized, declared symbolically, whatever the transcription.
 
 A `Problem` holds states, control inputs, design variables (in named groups such as plant and
 control, shared by every scenario), fixed parameters, time-series data inputs, dynamics, path,
@@ -158,38 +158,64 @@ class Problem:
         if not (math.isfinite(scale) and scale > 0):
             raise ProblemError(f"{kind} {name!r}: scale must be a positive finite number")
         sym = ca.SX.sym(name)
-        self.variables[name] = Variable(
-            name, kind, sym, lb=lb, ub=ub, init=init, scale=scale, **kw
-        )
+        self.variables[name] = Variable(name, kind, sym, lb=lb, ub=ub, init=init, scale=scale, **kw)
         return sym
 
-    def state(self, name: str, lb: float = -INF, ub: float = INF, init: float | None = None,
-              scale: float | None = None, unit: str = "") -> ca.SX:
+    def state(
+        self,
+        name: str,
+        lb: float = -INF,
+        ub: float = INF,
+        init: float | None = None,
+        scale: float | None = None,
+        unit: str = "",
+    ) -> ca.SX:
         """A continuous state; its derivative is given with `set_dynamics`."""
         return self._declare("state", name, lb=lb, ub=ub, init=init, scale=scale, unit=unit)
 
-    def control(self, name: str, lb: float = -INF, ub: float = INF, init: float | None = None,
-                scale: float | None = None, hold: int = 1, unit: str = "") -> ca.SX:
+    def control(
+        self,
+        name: str,
+        lb: float = -INF,
+        ub: float = INF,
+        init: float | None = None,
+        scale: float | None = None,
+        hold: int = 1,
+        unit: str = "",
+    ) -> ca.SX:
         """A control input, piecewise constant, held over `hold` grid intervals."""
         if int(hold) != hold or hold < 1:
             raise ProblemError(f"control {name!r}: hold must be a positive integer, got {hold}")
-        return self._declare("control", name, lb=lb, ub=ub, init=init, scale=scale,
-                             hold=int(hold), unit=unit)
+        return self._declare(
+            "control", name, lb=lb, ub=ub, init=init, scale=scale, hold=int(hold), unit=unit
+        )
 
-    def design(self, name: str, group: str = "plant", lb: float = -INF, ub: float = INF,
-               init: float | None = None, scale: float | None = None, unit: str = "") -> ca.SX:
+    def design(
+        self,
+        name: str,
+        group: str = "plant",
+        lb: float = -INF,
+        ub: float = INF,
+        init: float | None = None,
+        scale: float | None = None,
+        unit: str = "",
+    ) -> ca.SX:
         """A static design variable shared by all scenarios, in a named group (plant, control)."""
         if not isinstance(group, str) or not group.isidentifier():
             raise ProblemError(f"design {name!r}: group {group!r} is not an identifier")
+        lb, ub = _check_bounds(f"design {name!r}", lb, ub)
         if init is None:
             finite = [v for v in (lb, ub) if math.isfinite(v)]
             init = sum(finite) / len(finite) if len(finite) == 2 else (finite[0] if finite else 0)
         if not lb <= init <= ub:
-            raise ProblemError(f"design {name!r}: initial value {init:g} is outside [{lb:g}, {ub:g}]")
+            raise ProblemError(
+                f"design {name!r}: initial value {init:g} is outside [{lb:g}, {ub:g}]"
+            )
         if group not in self.design_groups:
             self.design_groups.append(group)
-        return self._declare("design", name, lb=lb, ub=ub, init=init, scale=scale, group=group,
-                             unit=unit)
+        return self._declare(
+            "design", name, lb=lb, ub=ub, init=init, scale=scale, group=group, unit=unit
+        )
 
     def parameter(self, name: str, value: float, unit: str = "") -> ca.SX:
         """A fixed parameter (an NLP parameter: changing it needs no rebuild)."""
@@ -257,8 +283,9 @@ class Problem:
             raise ProblemError(f"{what}: bound is NaN")
         return a
 
-    def _constraint(self, kind: str, name: str, expr: Any, lb: Any, ub: Any, scale: Any,
-                    scenarios: Any) -> None:
+    def _constraint(
+        self, kind: str, name: str, expr: Any, lb: Any, ub: Any, scale: Any, scenarios: Any
+    ) -> None:
         what = f"{kind} constraint {name!r}"
         if any(c.name == name for c in self.constraints):
             raise ProblemError(f"{what}: the name is already used")
@@ -282,29 +309,53 @@ class Problem:
             Constraint(name, kind, e, lo, hi, sc, self._scenario_names(what, scenarios))
         )
 
-    def path_constraint(self, name: str, expr: Any, lb: Any = None, ub: Any = None,
-                        scale: Any = None, scenarios: Sequence[str] | str | None = None) -> None:
+    def path_constraint(
+        self,
+        name: str,
+        expr: Any,
+        lb: Any = None,
+        ub: Any = None,
+        scale: Any = None,
+        scenarios: Sequence[str] | str | None = None,
+    ) -> None:
         """lb <= expr(x, u, design, p, data, t) <= ub at every grid point."""
         self._constraint("path", name, expr, lb, ub, scale, scenarios)
 
-    def boundary_constraint(self, name: str, expr: Any, lb: Any = None, ub: Any = None,
-                            scale: Any = None,
-                            scenarios: Sequence[str] | str | None = None) -> None:
+    def boundary_constraint(
+        self,
+        name: str,
+        expr: Any,
+        lb: Any = None,
+        ub: Any = None,
+        scale: Any = None,
+        scenarios: Sequence[str] | str | None = None,
+    ) -> None:
         """lb <= expr(initial(x), final(x), design, p, tf) <= ub, once per scenario."""
         self._constraint("boundary", name, expr, lb, ub, scale, scenarios)
 
-    def design_constraint(self, name: str, expr: Any, lb: Any = None, ub: Any = None,
-                          scale: Any = None) -> None:
+    def design_constraint(
+        self, name: str, expr: Any, lb: Any = None, ub: Any = None, scale: Any = None
+    ) -> None:
         """lb <= expr(design, p) <= ub, once for the whole problem."""
         self._constraint("design", name, expr, lb, ub, scale, None)
 
-    def lagrange(self, name: str, expr: Any, weight: float = 1.0,
-                 scenarios: Sequence[str] | str | None = None) -> None:
+    def lagrange(
+        self,
+        name: str,
+        expr: Any,
+        weight: float = 1.0,
+        scenarios: Sequence[str] | str | None = None,
+    ) -> None:
         """Cost term weight * integral of expr(x, u, design, p, data, t) dt over each scenario."""
         self._cost("lagrange", name, expr, weight, scenarios)
 
-    def mayer(self, name: str, expr: Any, weight: float = 1.0,
-              scenarios: Sequence[str] | str | None = None) -> None:
+    def mayer(
+        self,
+        name: str,
+        expr: Any,
+        weight: float = 1.0,
+        scenarios: Sequence[str] | str | None = None,
+    ) -> None:
         """Cost term weight * expr(initial(x), final(x), design, p, tf) in each scenario."""
         self._cost("mayer", name, expr, weight, scenarios)
 
@@ -350,7 +401,9 @@ class Problem:
         return self.of_kind("data")
 
     def syms(self, kind: str) -> ca.SX:
-        return ca.vertcat(*[v.sym for v in self.of_kind(kind)]) if self.of_kind(kind) else ca.SX(0, 1)
+        return (
+            ca.vertcat(*[v.sym for v in self.of_kind(kind)]) if self.of_kind(kind) else ca.SX(0, 1)
+        )
 
     def boundary_syms(self) -> tuple[ca.SX, ca.SX]:
         """Vectors of initial and final state symbols, one per state, in state order."""
@@ -377,12 +430,19 @@ class Problem:
                 if s not in names:
                     raise ProblemError(f"{item.name!r}: unknown scenario {s!r}")
         allowed = self._allowed_symbols()
-        for item, where in [(c, "path") for c in self.constraints if c.kind == "path"] + [
-            (c, "lagrange") for c in self.costs if c.kind == "lagrange"
-        ] + [(c, "boundary") for c in self.constraints if c.kind == "boundary"] + [
-            (c, "mayer") for c in self.costs if c.kind == "mayer"
-        ] + [(c, "design") for c in self.constraints if c.kind == "design"]:
-            self._check_free(item.name, item.expr, allowed[where])
+        for item, where in (
+            [(c, "path") for c in self.constraints if c.kind == "path"]
+            + [(c, "lagrange") for c in self.costs if c.kind == "lagrange"]
+            + [(c, "boundary") for c in self.constraints if c.kind == "boundary"]
+            + [(c, "mayer") for c in self.costs if c.kind == "mayer"]
+            + [(c, "design") for c in self.constraints if c.kind == "design"]
+        ):
+            self._check_free(
+                f"{where} {'cost term' if where in ('lagrange', 'mayer') else 'constraint'} "
+                f"{item.name!r}",
+                item.expr,
+                allowed[where],
+            )
         for n, e in self._rhs.items():
             self._check_free(f"dynamics of {n!r}", e, allowed["path"])
         if not self.costs:
@@ -391,14 +451,21 @@ class Problem:
             self._validate_scenario(s)
 
     def _allowed_symbols(self) -> dict[str, set[str]]:
-        by_kind = {k: {v.name for v in self.of_kind(k)} for k in
-                   ("state", "control", "design", "parameter", "data")}
+        by_kind = {
+            k: {v.name for v in self.of_kind(k)}
+            for k in ("state", "control", "design", "parameter", "data")
+        }
         inner = by_kind["state"] | by_kind["control"] | by_kind["design"] | by_kind["parameter"]
         inner |= by_kind["data"] | {"t"}
         ends = {s.name() for s in self._x0.values()} | {s.name() for s in self._xf.values()}
         ends |= by_kind["design"] | by_kind["parameter"] | {"tf"}
-        return {"path": inner, "lagrange": inner, "boundary": ends, "mayer": ends,
-                "design": by_kind["design"] | by_kind["parameter"]}
+        return {
+            "path": inner,
+            "lagrange": inner,
+            "boundary": ends,
+            "mayer": ends,
+            "design": by_kind["design"] | by_kind["parameter"],
+        }
 
     @staticmethod
     def _check_free(what: str, expr: ca.SX, allowed: set[str]) -> None:
@@ -427,10 +494,14 @@ class Problem:
         for n in self.data_inputs:
             if n.name not in s.data:
                 raise ProblemError(f"{w}: no values given for data input {n.name!r}")
-        for key, kinds in (("data", ("data",)), ("parameters", ("parameter",)),
-                           ("initial", ("state",)), ("final", ("state",)),
-                           ("bounds", ("state", "control")),
-                           ("guess", ("state", "control", "design"))):
+        for key, kinds in (
+            ("data", ("data",)),
+            ("parameters", ("parameter",)),
+            ("initial", ("state",)),
+            ("final", ("state",)),
+            ("bounds", ("state", "control")),
+            ("guess", ("state", "control", "design")),
+        ):
             for n in getattr(s, key):
                 v = self.variables.get(n)
                 if v is None or v.kind not in kinds:

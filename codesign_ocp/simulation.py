@@ -53,12 +53,22 @@ def _scenario(problem: Problem, scenario: str | Scenario) -> Scenario:
     raise ProblemError(f"simulate: no scenario {scenario!r}")
 
 
-def simulate(problem: Problem, scenario: str | Scenario, design: Mapping[str, float] | None = None,
-             controls: Mapping[str, Any] | None = None, feedback: Mapping[str, Any] | None = None,
-             x0: Mapping[str, float] | None = None, parameters: Mapping[str, float] | None = None,
-             t_eval: np.ndarray | None = None, tf: float | None = None, plugin: str = "cvodes",
-             rtol: float = 1e-9, atol: float = 1e-11, data_samples: int = 20,
-             options: Mapping[str, Any] | None = None) -> Simulation:
+def simulate(
+    problem: Problem,
+    scenario: str | Scenario,
+    design: Mapping[str, float] | None = None,
+    controls: Mapping[str, Any] | None = None,
+    feedback: Mapping[str, Any] | None = None,
+    x0: Mapping[str, float] | None = None,
+    parameters: Mapping[str, float] | None = None,
+    t_eval: np.ndarray | None = None,
+    tf: float | None = None,
+    plugin: str = "cvodes",
+    rtol: float = 1e-9,
+    atol: float = 1e-11,
+    data_samples: int = 20,
+    options: Mapping[str, Any] | None = None,
+) -> Simulation:
     """Integrate the model over one scenario.
 
     design: values by name (defaults: the declared initial values). controls: per control, the
@@ -94,8 +104,11 @@ def simulate(problem: Problem, scenario: str | Scenario, design: Mapping[str, fl
     x, u, t = problem.syms("state"), problem.syms("control"), problem.t
     d, p, w = problem.syms("design"), problem.syms("parameter"), problem.syms("data")
     rhs = problem.rhs()
-    lag = [c for c in problem.costs if c.kind == "lagrange"
-           and (c.scenarios is None or sc.name in c.scenarios)]
+    lag = [
+        c
+        for c in problem.costs
+        if c.kind == "lagrange" and (c.scenarios is None or sc.name in c.scenarios)
+    ]
     L = ca.vertcat(*[c.weight * c.expr for c in lag]) if lag else ca.SX(0, 1)
     fb_names = set((feedback or {}).keys())
     for n in fb_names:
@@ -118,17 +131,17 @@ def simulate(problem: Problem, scenario: str | Scenario, design: Mapping[str, fl
     tm = t0m + hm * tau
     t_fine = np.linspace(sc.t0, tf, max(data_samples * sc.N, 4) + 1)
     if dat:
-        wvals = np.vstack([evaluate_source(sc.data[v.name], t_fine, f"data {v.name!r}")
-                           for v in dat])
+        wvals = np.vstack(
+            [evaluate_source(sc.data[v.name], t_fine, f"data {v.name!r}") for v in dat]
+        )
         spline = ca.interpolant("data", "bspline", [t_fine], wvals.ravel(order="F"))
         wm = spline(tm)
     else:
         wm = ca.MX(0, 1)
     fx = ca.Function("f", [x, u, d, p, w, t], [rhs, L])
-    dm, pm_ = pm[: d.numel()], pm[d.numel():]
+    dm, pm_ = pm[: d.numel()], pm[d.numel() :]
     ode, quad = fx(xm, um, dm, pm_, wm, tm)
-    dae = {"x": xm, "p": ca.vertcat(um, pm, t0m, hm), "t": tau, "ode": hm * ode,
-           "quad": hm * quad}
+    dae = {"x": xm, "p": ca.vertcat(um, pm, t0m, hm), "t": tau, "ode": hm * ode, "quad": hm * quad}
     opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 100000}
     opts.update(options or {})
     step = ca.integrator("sim", plugin, dae, 0.0, 1.0, opts)
@@ -144,8 +157,9 @@ def simulate(problem: Problem, scenario: str | Scenario, design: Mapping[str, fl
         if n not in {v.name for v in states}:
             raise ProblemError(f"simulate: x0 names unknown state {n!r}")
     U = np.zeros((len(ctrls), tg.size - 1))
-    k = np.clip(np.searchsorted(grid, tg[:-1] + 1e-12 * max(1.0, abs(tf)), side="right") - 1,
-                0, sc.N - 1)
+    k = np.clip(
+        np.searchsorted(grid, tg[:-1] + 1e-12 * max(1.0, abs(tf)), side="right") - 1, 0, sc.N - 1
+    )
     for j, c in enumerate(ctrls):
         if c.name in fb_names:
             continue
@@ -166,11 +180,26 @@ def simulate(problem: Problem, scenario: str | Scenario, design: Mapping[str, fl
     # keep only requested times
     sel = np.searchsorted(tg, t_out)
     if u_law is not None:
-        wv = (np.vstack([evaluate_source(sc.data[v.name], tg, "data") for v in dat])
-              if dat else np.zeros((0, tg.size)))
-        Ufull = np.column_stack([np.array(u_law(X[:, i], np.r_[U[:, min(i, U.shape[1] - 1)]],
-                                                pnum[: d.numel()], pnum[d.numel():], wv[:, i],
-                                                tg[i])).ravel() for i in range(tg.size)])
+        wv = (
+            np.vstack([evaluate_source(sc.data[v.name], tg, "data") for v in dat])
+            if dat
+            else np.zeros((0, tg.size))
+        )
+        Ufull = np.column_stack(
+            [
+                np.array(
+                    u_law(
+                        X[:, i],
+                        np.r_[U[:, min(i, U.shape[1] - 1)]],
+                        pnum[: d.numel()],
+                        pnum[d.numel() :],
+                        wv[:, i],
+                        tg[i],
+                    )
+                ).ravel()
+                for i in range(tg.size)
+            ]
+        )
     else:
         Ufull = np.column_stack([U, U[:, -1:]]) if U.size else np.zeros((0, tg.size))
     terms = {c.name: float(Q[i, -1]) for i, c in enumerate(lag)} if lag else {}
@@ -178,9 +207,13 @@ def simulate(problem: Problem, scenario: str | Scenario, design: Mapping[str, fl
     for c in problem.costs:
         if c.kind == "mayer" and (c.scenarios is None or sc.name in c.scenarios):
             fm = ca.Function("m", [x0s, xfs, d, p, problem.final_time], [c.weight * c.expr])
-            terms[c.name] = float(fm(X[:, 0], X[:, -1], pnum[: d.numel()], pnum[d.numel():], tf))
+            terms[c.name] = float(fm(X[:, 0], X[:, -1], pnum[: d.numel()], pnum[d.numel() :], tf))
     return Simulation(
-        sc.name, t_out, {v.name: X[i, sel] for i, v in enumerate(states)},
-        {c.name: Ufull[j, sel] for j, c in enumerate(ctrls)}, terms, float(sum(terms.values())),
+        sc.name,
+        t_out,
+        {v.name: X[i, sel] for i, v in enumerate(states)},
+        {c.name: Ufull[j, sel] for j, c in enumerate(ctrls)},
+        terms,
+        float(sum(terms.values())),
         dvals,
     )

@@ -29,10 +29,23 @@ class ScenarioTrajectory:
 class Solution:
     """What a solve found; `to_dict()` is what result files hold."""
 
-    def __init__(self, nlp: TranscribedNLP, w: np.ndarray, stats: dict, p: np.ndarray,
-                 lbw: np.ndarray, ubw: np.ndarray, lbg: np.ndarray, ubg: np.ndarray,
-                 lam_x: np.ndarray, lam_g: np.ndarray, time_build_s: float, time_solve_s: float,
-                 dropped_rows: np.ndarray | None = None, interrupted: bool = False) -> None:
+    def __init__(
+        self,
+        nlp: TranscribedNLP,
+        w: np.ndarray,
+        stats: dict,
+        p: np.ndarray,
+        lbw: np.ndarray,
+        ubw: np.ndarray,
+        lbg: np.ndarray,
+        ubg: np.ndarray,
+        lam_x: np.ndarray,
+        lam_g: np.ndarray,
+        time_build_s: float,
+        time_solve_s: float,
+        dropped_rows: np.ndarray | None = None,
+        interrupted: bool = False,
+    ) -> None:
         self.nlp, self.w, self.stats, self.p = nlp, w, stats, p
         self.lbw, self.ubw, self.lbg, self.ubg = lbw, ubw, lbg, ubg
         self.lam_x, self.lam_g = lam_x, lam_g
@@ -51,9 +64,15 @@ class Solution:
             v = vals["scenarios"][lay.scenario.name]
             U = nlp.control_on_intervals(lay, v["U"])
             self.scenarios[lay.scenario.name] = ScenarioTrajectory(
-                lay.scenario.name, v["t"], v["tf"],
+                lay.scenario.name,
+                v["t"],
+                v["tf"],
                 {s.name: v["X"][i] for i, s in enumerate(nlp.states)},
-                {c.name: U[j] for j, c in enumerate(nlp.controls)}, v["X"], v["Xc"], U)
+                {c.name: U[j] for j, c in enumerate(nlp.controls)},
+                v["X"],
+                v["Xc"],
+                U,
+            )
         terms = nlp.term_function(w, p)
         terms = [terms] if not isinstance(terms, (list, tuple)) else terms
         names = [c.name for c in nlp.lagrange_terms] + [c.name for c in nlp.mayer_terms]
@@ -77,10 +96,12 @@ class Solution:
         raise KeyError(f"no scenario {scenario!r}")
 
     def interpolate(self, scenario: str, t: np.ndarray) -> np.ndarray:
-        """States (nx, len(t)) at times t, by the scheme's own polynomial inside each interval."""
+        """States (nx, *t.shape) at times t, by the scheme's own polynomial inside each interval."""
         tr = self.scenarios[scenario]
         nlp = self.nlp
-        t = np.atleast_1d(np.asarray(t, float))
+        t = np.asarray(t, float)
+        shape = t.shape
+        t = t.ravel()
         grid = tr.t
         k = np.clip(np.searchsorted(grid, t, side="right") - 1, 0, len(grid) - 2)
         out = np.zeros((nlp.nx, t.size))
@@ -95,9 +116,10 @@ class Solution:
             f0 = np.array(nlp.f(tr.X[:, kk], u, d, pvec, data[:, kk], grid[kk])).ravel()
             f1 = np.array(nlp.f(tr.X[:, kk + 1], u, d, pvec, data[:, kk + 1], grid[kk + 1])).ravel()
             s = (t[sel] - grid[kk]) / h
-            out[:, sel] = nlp.transcription.interpolate(s, h, tr.X[:, kk], tr.X[:, kk + 1],
-                                                        tr.Xc[:, :, kk], f0, f1)
-        return out
+            out[:, sel] = nlp.transcription.interpolate(
+                s, h, tr.X[:, kk], tr.X[:, kk + 1], tr.Xc[:, :, kk], f0, f1
+            )
+        return out.reshape((nlp.nx, *shape))
 
     def design_array(self) -> np.ndarray:
         return np.array([self.design[v.name] for v in self.nlp.designs], float)
@@ -105,7 +127,7 @@ class Solution:
     def _scenario_params(self, scenario: str) -> np.ndarray:
         i = self._layout(scenario).index
         n = self.nlp.np_
-        return self.p[n * (1 + i): n * (2 + i)]
+        return self.p[n * (1 + i) : n * (2 + i)]
 
     def parameters(self, scenario: str) -> dict[str, float]:
         return {v.name: float(x) for v, x in zip(self.nlp.params, self._scenario_params(scenario))}
@@ -116,10 +138,11 @@ class Solution:
         for name, tr in self.scenarios.items():
             entry: dict[str, Any] = {"tf": tr.tf}
             for i, s in enumerate(self.nlp.states):
-                entry[s.name] = (lambda tt, i=i, name=name: self.interpolate(name, tt)[i])
+                entry[s.name] = lambda tt, i=i, name=name: self.interpolate(name, tt)[i]
             for j, c in enumerate(self.nlp.controls):
-                entry[c.name] = (lambda tt, j=j, tr=tr: tr.U[j][np.clip(
-                    np.searchsorted(tr.t, tt, side="right") - 1, 0, tr.U.shape[1] - 1)])
+                entry[c.name] = lambda tt, j=j, tr=tr: tr.U[j][
+                    np.clip(np.searchsorted(tr.t, tt, side="right") - 1, 0, tr.U.shape[1] - 1)
+                ]
             src[name] = entry
         return src
 
@@ -135,8 +158,7 @@ class Solution:
     def max_violation_by_group(self) -> dict[str, float]:
         v = self.violations()
         G = self.nlp.constraints
-        return {name: float(v[G.block_indices(name)].max(initial=0.0))
-                for name in G.block_names()}
+        return {name: float(v[G.block_indices(name)].max(initial=0.0)) for name in G.block_names()}
 
     @property
     def max_violation(self) -> float:
@@ -147,8 +169,16 @@ class Solution:
         """The k largest constraint violations, each named (group, component, scenario, time)."""
         v = self.violations()
         order = np.argsort(-v)[:k]
-        return [{**self.nlp.constraints.entry(int(i)), "index": int(i), "violation": float(v[i]),
-                 "name": self.nlp.constraints.name(int(i))} for i in order if v[i] > tol]
+        return [
+            {
+                **self.nlp.constraints.entry(int(i)),
+                "index": int(i),
+                "violation": float(v[i]),
+                "name": self.nlp.constraints.name(int(i)),
+            }
+            for i in order
+            if v[i] > tol
+        ]
 
     def designs_at_bounds(self, rel_tol: float = 1e-6) -> list[dict]:
         out = []
@@ -186,5 +216,7 @@ class Solution:
         }
 
     def __repr__(self) -> str:
-        return (f"Solution({self.status}, J={self.objective:.6g}, iter={self.iterations}, "
-                f"design={self.design})")
+        return (
+            f"Solution({self.status}, J={self.objective:.6g}, iter={self.iterations}, "
+            f"design={self.design})"
+        )

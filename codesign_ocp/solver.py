@@ -26,8 +26,17 @@ DEFAULT_IPOPT = {
 def _ipopt_options(options: Mapping[str, Any] | None) -> dict:
     """Merge user options over the defaults; bare IPOPT names get the 'ipopt.' prefix."""
     opts = dict(DEFAULT_IPOPT)
-    casadi_keys = {"expand", "print_time", "iteration_callback", "record_time", "error_on_fail",
-                   "iteration_callback_step", "bound_consistency", "calc_lam_p", "verbose"}
+    casadi_keys = {
+        "expand",
+        "print_time",
+        "iteration_callback",
+        "record_time",
+        "error_on_fail",
+        "iteration_callback_step",
+        "bound_consistency",
+        "calc_lam_p",
+        "verbose",
+    }
     for k, v in (options or {}).items():
         key = k if (k in casadi_keys or k.startswith("ipopt.")) else f"ipopt.{k}"
         opts[key] = v
@@ -37,8 +46,9 @@ def _ipopt_options(options: Mapping[str, Any] | None) -> dict:
 class Solver:
     """Solves a `TranscribedNLP` with IPOPT; the nlpsol object is built once per option set."""
 
-    def __init__(self, nlp: TranscribedNLP, options: Mapping[str, Any] | None = None,
-                 expand: bool = True) -> None:
+    def __init__(
+        self, nlp: TranscribedNLP, options: Mapping[str, Any] | None = None, expand: bool = True
+    ) -> None:
         self.nlp = nlp
         self.options = _ipopt_options(options)
         self.options.setdefault("expand", expand)
@@ -51,10 +61,14 @@ class Solver:
         if warm not in self._solvers:
             opts = dict(self.options)
             if warm:
-                opts.update({"ipopt.warm_start_init_point": "yes",
-                             "ipopt.warm_start_bound_push": 1e-9,
-                             "ipopt.warm_start_mult_bound_push": 1e-9,
-                             "ipopt.mu_init": 1e-6})
+                opts.update(
+                    {
+                        "ipopt.warm_start_init_point": "yes",
+                        "ipopt.warm_start_bound_push": 1e-9,
+                        "ipopt.warm_start_mult_bound_push": 1e-9,
+                        "ipopt.mu_init": 1e-6,
+                    }
+                )
             t = time.perf_counter()
             self._solvers[warm] = ca.nlpsol("codesign", "ipopt", self.nlp.nlp_dict(), opts)
             self.time_setup_s += time.perf_counter() - t
@@ -66,10 +80,14 @@ class Solver:
             self._jac_sp = gf.sparsity_jac(0, 0)
         return self._jac_sp
 
-    def solve(self, guess: Any = None, fixed: Mapping[str, float] | None = None,
-              parameters: Mapping[str, float] | None = None,
-              design_bounds: Mapping[str, tuple[float, float]] | None = None,
-              warm_start: Solution | None = None) -> Solution:
+    def solve(
+        self,
+        guess: Any = None,
+        fixed: Mapping[str, float] | None = None,
+        parameters: Mapping[str, float] | None = None,
+        design_bounds: Mapping[str, tuple[float, float]] | None = None,
+        warm_start: Solution | None = None,
+    ) -> Solution:
         """Solve once.
 
         guess: None, a Solution/Simulation (interpolated), a mapping for `initial_guess`, or a
@@ -118,15 +136,30 @@ class Solver:
         t_solve = time.perf_counter() - t
         stats = dict(solver.stats())
         if res is None:
-            res = {"x": w0, "f": np.nan, "g": np.full(nlp.g.numel(), np.nan),
-                   "lam_x": np.zeros(w0.size), "lam_g": np.zeros(nlp.g.numel())}
+            res = {
+                "x": w0,
+                "f": np.nan,
+                "g": np.full(nlp.g.numel(), np.nan),
+                "lam_x": np.zeros(w0.size),
+                "lam_g": np.zeros(nlp.g.numel()),
+            }
             stats["return_status"] = "User_Requested_Stop"
             stats["success"] = False
         return Solution(
-            nlp, np.array(res["x"]).ravel(), stats, pvec, lbw, ubw, lbg, ubg,
-            lam_x=np.array(res["lam_x"]).ravel(), lam_g=np.array(res["lam_g"]).ravel(),
-            time_build_s=nlp.time_build_s + self.time_setup_s, time_solve_s=t_solve,
-            dropped_rows=dropped, interrupted=interrupted,
+            nlp,
+            np.array(res["x"]).ravel(),
+            stats,
+            pvec,
+            lbw,
+            ubw,
+            lbg,
+            ubg,
+            lam_x=np.array(res["lam_x"]).ravel(),
+            lam_g=np.array(res["lam_g"]).ravel(),
+            time_build_s=nlp.time_build_s + self.time_setup_s,
+            time_solve_s=t_solve,
+            dropped_rows=dropped,
+            interrupted=interrupted,
         )
 
     def _constant_rows(self, lbw: np.ndarray, ubw: np.ndarray) -> np.ndarray:
@@ -145,9 +178,14 @@ def solve(nlp: TranscribedNLP, options: Mapping[str, Any] | None = None, **kw: A
     return Solver(nlp, options).solve(**kw)
 
 
-def continuation(solver: Solver, parameter: str, values: list[float], guess: Any = None,
-                 callback: Callable[[float, Solution], None] | None = None,
-                 **kw: Any) -> list[Solution]:
+def continuation(
+    solver: Solver,
+    parameter: str,
+    values: list[float],
+    guess: Any = None,
+    callback: Callable[[float, Solution], None] | None = None,
+    **kw: Any,
+) -> list[Solution]:
     """Solve a sequence with one parameter stepped through `values`, each warm-started.
 
     Typical use: a smoothing sharpness raised step by step until the law is nearly exact.
@@ -162,8 +200,9 @@ def continuation(solver: Solver, parameter: str, values: list[float], guess: Any
             raise ProblemError(f"continuation: value {v} of {parameter!r} is not finite")
         params[parameter] = v
         prev = sols[-1] if sols else None
-        sol = solver.solve(guess=guess if prev is None else None, warm_start=prev,
-                           parameters=params, **kw)
+        sol = solver.solve(
+            guess=guess if prev is None else None, warm_start=prev, parameters=params, **kw
+        )
         sols.append(sol)
         if callback:
             callback(v, sol)

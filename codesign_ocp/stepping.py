@@ -28,18 +28,20 @@ def _step_function(nlp: TranscribedNLP) -> ca.Function:
     defect = F(x0, x1, xc, *rest)[0]
     prm = ca.vertcat(x0, *[ca.vec(a) for a in rest])
     G = ca.Function("G", [z, prm], [defect])
-    rf = ca.rootfinder("rf", "newton", G, {"abstol": 1e-12, "max_iter": 50,
-                                            "error_on_fail": False})
+    rf = ca.rootfinder("rf", "newton", G, {"abstol": 1e-12, "max_iter": 50, "error_on_fail": False})
     zs = rf(ca.repmat(x0, nc + 1, 1), prm)
     ok = ca.Function("ok", [z, prm], [ca.norm_inf(defect)])
-    return ca.Function("step", [x0, *rest], [zs[:nx], ca.reshape(zs[nx:], nx, nc),
-                                              ok(zs, prm)])
+    return ca.Function("step", [x0, *rest], [zs[:nx], ca.reshape(zs[nx:], nx, nc), ok(zs, prm)])
 
 
-def scheme_guess(nlp: TranscribedNLP, design: Mapping[str, float] | None = None,
-                 controls: Mapping[str, Any] | None = None,
-                 x0: Mapping[str, Mapping[str, float]] | None = None,
-                 parameters: Mapping[str, float] | None = None, tol: float = 1e-6) -> np.ndarray:
+def scheme_guess(
+    nlp: TranscribedNLP,
+    design: Mapping[str, float] | None = None,
+    controls: Mapping[str, Any] | None = None,
+    x0: Mapping[str, Mapping[str, float]] | None = None,
+    parameters: Mapping[str, float] | None = None,
+    tol: float = 1e-6,
+) -> np.ndarray:
     """A scaled NLP start vector whose states satisfy the scheme's equations step by step.
 
     design: values by name (default: initial values); controls: per control a constant, table
@@ -61,25 +63,29 @@ def scheme_guess(nlp: TranscribedNLP, design: Mapping[str, float] | None = None,
         U_blocks = []
         for j, c in enumerate(nlp.controls):
             tb = grid[np.arange(lay.n_blocks[j]) * c.hold]
-            U_blocks.append(evaluate_source((controls or {}).get(c.name, c.init), tb,
-                                            f"controls {c.name!r}"))
+            U_blocks.append(
+                evaluate_source((controls or {}).get(c.name, c.init), tb, f"controls {c.name!r}")
+            )
         U = nlp.control_on_intervals(lay, U_blocks)
         xinit = np.array([sc.initial.get(v.name, v.init) for v in nlp.states], float)
         for n, v in ((x0 or {}).get(sc.name) or {}).items():
             xinit[[s.name for s in nlp.states].index(n)] = float(v)
         W = np.array(nlp._data_matrix(sc, grid, lay.fractions, nlp.transcription.data_taus))
         nt = len(nlp.transcription.data_taus)
-        ps = pvec[nlp.np_ * (1 + lay.index): nlp.np_ * (2 + lay.index)]
+        ps = pvec[nlp.np_ * (1 + lay.index) : nlp.np_ * (2 + lay.index)]
         X = np.zeros((nlp.nx, lay.N + 1))
         Xc = np.zeros((nlp.nx, nlp.transcription.n_interior, lay.N))
         X[:, 0] = xinit
         h = np.diff(grid)
         for k in range(lay.N):
-            x1, xc, res = step(X[:, k], U[:, k], dvec, ps, W[:, k * nt:(k + 1) * nt], grid[k],
-                               h[k])
+            x1, xc, res = step(
+                X[:, k], U[:, k], dvec, ps, W[:, k * nt : (k + 1) * nt], grid[k], h[k]
+            )
             if not float(res) <= tol:
-                raise SolveError(f"step-by-step guess: Newton failed at t = {grid[k]:.6g} s in "
-                                 f"scenario {sc.name} (residual {float(res):.3g})")
+                raise SolveError(
+                    f"step-by-step guess: Newton failed at t = {grid[k]:.6g} s in "
+                    f"scenario {sc.name} (residual {float(res):.3g})"
+                )
             X[:, k + 1] = np.array(x1).ravel()
             Xc[:, :, k] = np.array(xc)
         scen[sc.name] = {"tf": tf, "X": X, "Xc": Xc, "U": U_blocks}

@@ -38,8 +38,16 @@ class StrategyResult:
 
     def to_dict(self) -> dict:
         d = self.solution.to_dict()
-        d.update({"strategy": self.strategy, "status": self.status, "success": self.success,
-                  "iterations": self.iterations, "time_s": self.time_s, "stages": self.stages})
+        d.update(
+            {
+                "strategy": self.strategy,
+                "status": self.status,
+                "success": self.success,
+                "iterations": self.iterations,
+                "time_s": self.time_s,
+                "stages": self.stages,
+            }
+        )
         return d
 
 
@@ -56,14 +64,24 @@ def register(name: str) -> Callable[[StrategyFn], StrategyFn]:
 
 
 def stage_summary(name: str, sol: Solution) -> dict:
-    return {"stage": name, "status": sol.status, "success": sol.success,
-            "objective": sol.objective, "iterations": sol.iterations,
-            "time_build_s": sol.time_build_s, "time_solve_s": sol.time_solve_s}
+    return {
+        "stage": name,
+        "status": sol.status,
+        "success": sol.success,
+        "objective": sol.objective,
+        "iterations": sol.iterations,
+        "time_build_s": sol.time_build_s,
+        "time_solve_s": sol.time_solve_s,
+    }
 
 
-def run_strategy(name: str, problem: Problem, transcription: Mapping[str, Any] | None = None,
-                 solver_options: Mapping[str, Any] | None = None, **options: Any
-                 ) -> StrategyResult:
+def run_strategy(
+    name: str,
+    problem: Problem,
+    transcription: Mapping[str, Any] | None = None,
+    solver_options: Mapping[str, Any] | None = None,
+    **options: Any,
+) -> StrategyResult:
     """Run the strategy `name` on `problem` (transcription: scheme, degree; IPOPT options)."""
     fn = STRATEGIES.get(name)
     if fn is None:

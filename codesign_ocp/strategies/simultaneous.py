@@ -11,11 +11,19 @@ from .base import StrategyResult, register, stage_summary
 
 
 @register("simultaneous")
-def simultaneous(problem: Problem, transcription: dict, solver_options: dict,
-                 guess: Any = None, **_: Any) -> StrategyResult:
+def simultaneous(
+    problem: Problem, transcription: dict, solver_options: dict, guess: Any = None, **_: Any
+) -> StrategyResult:
     opts = dict(solver_options)
     expand = opts.pop("expand", True)
     nlp = TranscribedNLP(problem, **transcription)
     sol = Solver(nlp, opts, expand=expand).solve(guess=guess)
-    return StrategyResult("simultaneous", sol, sol.success, sol.status, sol.iterations, 0.0,
-                          [stage_summary("simultaneous", sol)])
+    return StrategyResult(
+        "simultaneous",
+        sol,
+        sol.success,
+        sol.status,
+        sol.iterations,
+        0.0,
+        [stage_summary("simultaneous", sol)],
+    )

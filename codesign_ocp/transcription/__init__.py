@@ -9,8 +9,12 @@ from .legendre import Legendre
 from .radau import Radau
 from .trapezoidal import Trapezoidal
 
-SCHEMES = {"trapezoidal": Trapezoidal, "hermite_simpson": HermiteSimpson, "legendre": Legendre,
-           "radau": Radau}
+SCHEMES = {
+    "trapezoidal": Trapezoidal,
+    "hermite_simpson": HermiteSimpson,
+    "legendre": Legendre,
+    "radau": Radau,
+}
 
 
 def make_transcription(scheme: str | Transcription = "radau", degree: int = 3) -> Transcription:
@@ -19,10 +23,18 @@ def make_transcription(scheme: str | Transcription = "radau", degree: int = 3) -
         return scheme
     cls = SCHEMES.get(scheme)
     if cls is None:
-        raise ProblemError(f"unknown transcription scheme {scheme!r}; choose one of "
-                           + ", ".join(SCHEMES))
+        raise ProblemError(
+            f"unknown transcription scheme {scheme!r}; choose one of " + ", ".join(SCHEMES)
+        )
     return cls(degree) if cls in (Legendre, Radau) else cls()
 
 
-__all__ = ["SCHEMES", "HermiteSimpson", "Legendre", "Radau", "Transcription", "Trapezoidal",
-           "make_transcription"]
+__all__ = [
+    "SCHEMES",
+    "HermiteSimpson",
+    "Legendre",
+    "Radau",
+    "Transcription",
+    "Trapezoidal",
+    "make_transcription",
+]

@@ -1,4 +1,4 @@
-"""What every transcription scheme provides: one interval's defects and quadrature as an SX Function.
+"""What every transcription scheme provides: one interval's defects and quadrature (SX Function).
 
 A scheme sees an interval [t0, t0 + h] with the grid states x0, x1, its own interior state values
 xc (nx x n_interior), a control u constant on the interval, design d, parameters p and data sampled
@@ -65,8 +65,16 @@ class Transcription(ABC):
         )
 
     @abstractmethod
-    def interpolate(self, s: np.ndarray, h: float, x0: np.ndarray, x1: np.ndarray,
-                    xc: np.ndarray, f0: np.ndarray, f1: np.ndarray) -> np.ndarray:
+    def interpolate(
+        self,
+        s: np.ndarray,
+        h: float,
+        x0: np.ndarray,
+        x1: np.ndarray,
+        xc: np.ndarray,
+        f0: np.ndarray,
+        f1: np.ndarray,
+    ) -> np.ndarray:
         """State at relative times s in [0, 1] of one interval, by the scheme's own polynomial.
 
         x0, x1: (nx,), xc: (nx, n_interior), f0, f1: dx/dt at the grid points. Returns (nx, len(s)).

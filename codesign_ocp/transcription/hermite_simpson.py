@@ -24,10 +24,14 @@ class HermiteSimpson(Transcription):
         f1 = f(x1, u, d, p, data[:, 2], t0 + h)
         mid = xm - 0.5 * (x0 + x1) - h / 8 * (f0 - f1)
         simpson = x1 - x0 - h / 6 * (f0 + 4 * fm + f1)
-        q = h / 6 * (
-            L(x0, u, d, p, data[:, 0], t0)
-            + 4 * L(xm, u, d, p, data[:, 1], tm)
-            + L(x1, u, d, p, data[:, 2], t0 + h)
+        q = (
+            h
+            / 6
+            * (
+                L(x0, u, d, p, data[:, 0], t0)
+                + 4 * L(xm, u, d, p, data[:, 1], tm)
+                + L(x1, u, d, p, data[:, 2], t0 + h)
+            )
         )
         return ca.vertcat(mid, simpson), q
 
@@ -35,5 +39,4 @@ class HermiteSimpson(Transcription):
         s = np.atleast_1d(s)[None, :]
         h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
         h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-        return (h00 * x0[:, None] + h10 * h * f0[:, None] + h01 * x1[:, None]
-                + h11 * h * f1[:, None])
+        return h00 * x0[:, None] + h10 * h * f0[:, None] + h01 * x1[:, None] + h11 * h * f1[:, None]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from .base import Transcription
@@ -26,6 +25,3 @@ class Trapezoidal(Transcription):
         s = np.atleast_1d(s)[None, :]
         # quadratic whose derivative is linear between f0 and f1 (Betts, §4.6.6)
         return x0[:, None] + h * (s * f0[:, None] + 0.5 * s**2 * (f1 - f0)[:, None])
-
-
-

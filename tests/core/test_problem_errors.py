@@ -1,0 +1,123 @@
+"""Bad input through the API raises ProblemError naming the item."""
+
+import math
+
+import numpy as np
+import pytest
+
+from codesign_ocp import examples
+from codesign_ocp.errors import CodesignError, ProblemError
+from codesign_ocp.nlp import TranscribedNLP
+from codesign_ocp.problem import Problem
+from codesign_ocp.solver import Solver
+
+
+def base() -> Problem:
+    p = Problem("p")
+    x = p.state("x")
+    u = p.control("u")
+    p.set_dynamics(x, u)
+    p.lagrange("effort", u**2)
+    return p
+
+
+def test_error_type_is_the_packages():
+    assert issubclass(ProblemError, CodesignError)
+
+
+@pytest.mark.parametrize(
+    "action,fragment",
+    [
+        (lambda p: p.state("y", lb=2, ub=1), "'y': lower bound 2 is above upper bound 1"),
+        (lambda p: p.state("x"), "'x': the name is already declared"),
+        (lambda p: p.state("1bad"), "not an identifier"),
+        (lambda p: p.control("v", hold=0), "'v': hold must be a positive integer"),
+        (lambda p: p.design("d", lb=0, ub=1, init=3), "'d': initial value 3 is outside"),
+        (lambda p: p.design("d", lb=math.nan), "'d': lower bound is NaN"),
+        (lambda p: p.state("s", scale=-1), "'s': scale must be a positive"),
+        (lambda p: p.path_constraint("c", p.variables["x"].sym, lb=1, ub=0), "'c': lower bound"),
+        (lambda p: p.path_constraint("c", p.variables["x"].sym, lb=[0, 1]), "'c': bound has 2"),
+        (lambda p: p.lagrange("effort", 1), "'effort': the name is already used"),
+        (lambda p: p.set_dynamics("nope", 1), "'nope' is not a declared state"),
+        (lambda p: p.set_dynamics("x", np.ones(2)), "dynamics of 'x': expected a scalar"),
+    ],
+)
+def test_declaration_errors(action, fragment):
+    with pytest.raises(ProblemError, match=fragment.replace("(", r"\(")):
+        action(base())
+
+
+@pytest.mark.parametrize(
+    "kwargs,fragment",
+    [
+        ({"N": 0}, "scenario 's': N must be a positive integer, got 0"),
+        ({"N": -3}, "N must be a positive integer"),
+        ({"N": 2.5}, "N must be a positive integer"),
+        ({"tf": 0.0}, "tf must be finite and greater than t0"),
+        ({"tf": math.inf}, "tf must be finite"),
+        ({"initial": {"zz": 1}}, "scenario 's'.initial: 'zz' is not a declared state"),
+        ({"guess": {"q": 1}}, "'q' is not a declared"),
+        ({"bounds": {"x": (1, 0)}}, "bounds.x: lower bound 1 is above"),
+        ({"mesh": [1, 2]}, "mesh must hold N positive"),
+        ({"parameters": {"x": 1}}, "'x' is not a declared parameter"),
+        ({"free_tf": True, "tf_bounds": (2, 3)}, "guess tf = 1.0 is outside tf_bounds"),
+    ],
+)
+def test_scenario_errors(kwargs, fragment):
+    p = base()
+    args = {"tf": 1.0, "N": 5, **kwargs}
+    p.scenario("s", **args)
+    with pytest.raises(ProblemError, match=fragment.replace("(", r"\(").replace(".", r"\.")):
+        TranscribedNLP(p)
+
+
+def test_missing_pieces_are_named():
+    p = Problem("p")
+    p.state("x")
+    p.scenario("s", tf=1, N=3)
+    with pytest.raises(ProblemError, match="state 'x' has no dynamics"):
+        TranscribedNLP(p)
+    p = base()
+    with pytest.raises(ProblemError, match="no scenario"):
+        TranscribedNLP(p)
+    p = base()
+    p.data("road")
+    p.scenario("s", tf=1, N=3)
+    with pytest.raises(ProblemError, match="no values given for data input 'road'"):
+        TranscribedNLP(p)
+    p = base()
+    p.path_constraint("c", p.variables["x"].sym, ub=1, scenarios=["nowhere"])
+    p.scenario("s", tf=1, N=3)
+    with pytest.raises(ProblemError, match="'c': unknown scenario 'nowhere'"):
+        TranscribedNLP(p)
+
+
+def test_boundary_expression_may_not_use_path_symbols():
+    p = base()
+    p.boundary_constraint("b", p.variables["u"].sym, lb=0)
+    p.scenario("s", tf=1, N=3)
+    with pytest.raises(
+        ProblemError, match="boundary constraint 'b': symbol 'u' is not allowed here"
+    ):
+        TranscribedNLP(p)
+
+
+def test_unknown_scheme_and_degree():
+    p = examples.bryson_denham(N=5)
+    with pytest.raises(ProblemError, match="unknown transcription scheme 'euler'"):
+        TranscribedNLP(p, "euler")
+    with pytest.raises(ProblemError, match="degree must be an integer from 1 to 9"):
+        TranscribedNLP(p, "radau", 10)
+
+
+def test_solver_rejects_unknown_design_names():
+    s = Solver(TranscribedNLP(examples.actuator_sizing(N=5)))
+    with pytest.raises(ProblemError, match="fixed: unknown design variable 'zz'"):
+        s.solve(fixed={"zz": 1})
+
+
+def test_bad_guess_table():
+    p = examples.bryson_denham(N=5)
+    p.scenarios[0].guess = {"x1": ([0, 1, 0.5], [0, 1, 2])}
+    with pytest.raises(ProblemError, match="guess 'x1': table times must increase"):
+        TranscribedNLP(p).initial_guess()
