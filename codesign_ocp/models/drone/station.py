@@ -1,0 +1,206 @@
+"""Winch-spring base station, reconstructed [R] (SPEC §3.3; the thesis text stops at §3.3.1).
+
+The tether runs from the winch drum over a pulley on the movable end of a spring (compression
+xs, end stops at 0 and xsmax), then to the drone; the free length is l_free = lt + xs. The winch
+follows a reel speed computed from xs alone by a dead-zone law with three zones:
+xs < XI reel in, XI <= xs <= XII hold (the integral holds too), xs > XII reel out.
+State ``[xs, vxs, lt, omega, eint]``; design ``xp = [xsmax, r]``, ``xc = [KINT, KPROP, XI, XII]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import astuple, dataclass, fields
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from .switching import EXACT, Num, Switching
+
+STATE_NAMES: tuple[str, ...] = ("xs", "vxs", "lt", "omega", "eint")
+XP_NAMES: tuple[str, ...] = ("xsmax", "r")
+XC_NAMES: tuple[str, ...] = ("KINT", "KPROP", "XI", "XII")
+DESIGN_NAMES = XP_NAMES + XC_NAMES
+#: box bounds of the design variables; the thresholds also obey check_thresholds
+BOUNDS: dict[str, tuple[float, float]] = {
+    "xsmax": (0.1, 1.0),
+    "r": (0.03, 0.3),
+    "KINT": (0.0, 50.0),
+    "KPROP": (0.0, 50.0),
+    "XI": (0.0, 0.95),
+    "XII": (0.0, 0.95),
+}
+
+
+@dataclass(frozen=True)
+class StationParams:
+    """Fixed station constants of SPEC §3.3 (SI units) and model options.
+
+    ``torque_sign``: ``fix`` (default) the tether tension pulls the drum in the reel-out
+    direction, d(Jω)/dt = T + R F_w - b_w ω, with the speed-loop compensation -R F_w;
+    ``spec`` is the literal SPEC text, T - R F_w with +R F_w (same unless T saturates).
+    ``adaptive_thresholds``: add δ(lt) = ρt g lt / (2 ks) to both thresholds (SPEC §4).
+    """
+
+    m_p: float = 0.5
+    c_p: float = 20.0
+    k_stop: float = 1e5
+    ks_factor: float = 1.5
+    L_tot: float = 100.0
+    d_tau: float = 5e-3
+    W: float = 0.15
+    J0: float = 0.05
+    m0: float = 5.0
+    b_w: float = 0.01
+    K_omega: float = 20.0
+    T_max: float = 60.0
+    rho: float = 0.03
+    g: float = 9.81
+    torque_sign: Literal["fix", "spec"] = "fix"
+    adaptive_thresholds: bool = False
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if type(v) is float and v <= 0 and f.name not in ("c_p", "b_w"):
+                raise ValueError(f"{f.name}: must be positive, got {v}")
+            if type(v) is float and v < 0:
+                raise ValueError(f"{f.name}: must be >= 0, got {v}")
+        if self.torque_sign not in ("fix", "spec"):
+            raise ValueError(f"torque_sign: 'fix' or 'spec', got {self.torque_sign!r}")
+
+
+@dataclass(frozen=True)
+class StationDesign:
+    """Design variables with the SPEC's initial design; ``vector`` is [xp, xc]."""
+
+    xsmax: float = 0.5
+    r: float = 0.1
+    KINT: float = 2.0
+    KPROP: float = 10.0
+    XI: float = 0.15
+    XII: float = 0.35
+
+    def __post_init__(self) -> None:
+        check_design(self)
+
+    @property
+    def vector(self) -> np.ndarray:
+        return np.array(astuple(self), dtype=float)
+
+    @property
+    def xp(self) -> np.ndarray:
+        return self.vector[:2]
+
+    @property
+    def xc(self) -> np.ndarray:
+        return self.vector[2:]
+
+    @classmethod
+    def from_vector(cls, v: np.ndarray) -> StationDesign:
+        v = np.asarray(v, dtype=float).ravel()
+        if v.size != len(DESIGN_NAMES):
+            raise ValueError(f"design: expected {len(DESIGN_NAMES)} values, got {v.size}")
+        return cls(*v)
+
+
+def check_thresholds(xsmax: float, XI: float, XII: float) -> None:
+    """0.02 xsmax <= XI <= XII - 0.05 xsmax and XII <= 0.95 xsmax; ValueError names the key."""
+    if XI < 0.02 * xsmax:
+        raise ValueError(f"XI: {XI} is below 0.02 xsmax = {0.02 * xsmax}")
+    if XI > XII - 0.05 * xsmax:
+        raise ValueError(f"XI: {XI} must not exceed XII - 0.05 xsmax = {XII - 0.05 * xsmax}")
+    if XII > 0.95 * xsmax:
+        raise ValueError(f"XII: {XII} exceeds 0.95 xsmax = {0.95 * xsmax}")
+
+
+def check_design(d: StationDesign) -> None:
+    """Bounds and threshold order of a numeric design; ValueError names the key at fault."""
+    for key in DESIGN_NAMES:
+        v, (lo, hi) = getattr(d, key), BOUNDS[key]
+        if not lo <= v <= hi:
+            raise ValueError(f"{key}: {v} is outside its bounds [{lo}, {hi}]")
+    check_thresholds(d.xsmax, d.XI, d.XII)
+
+
+def design_constraints(design: Num) -> Num:
+    """The threshold conditions as expressions <= 0 (for the NLP)."""
+    xsmax, XI, XII = design[0], design[4], design[5]
+    return ca.vertcat(0.02 * xsmax - XI, XI - XII + 0.05 * xsmax, XII - 0.95 * xsmax)
+
+
+def spring_stiffness(xsmax: Num, sp: StationParams) -> Num:
+    """ks = 1.5 p_t / xsmax with p_t = ρt g L_tot, (1.10)."""
+    return sp.ks_factor * sp.rho * sp.g * sp.L_tot / xsmax
+
+
+def drum_radius(lw: Num, r: Num, sp: StationParams) -> Num:
+    """R(lw) = sqrt(r² + lw dτ² / (π W)) with lw the wrapped length."""
+    return ca.sqrt(r**2 + lw * sp.d_tau**2 / (np.pi * sp.W))
+
+
+def drum_inertia(lw: Num, r: Num, sp: StationParams) -> Num:
+    """J(lw) = J0 + ρt lw R(lw)²."""
+    return sp.J0 + sp.rho * lw * drum_radius(lw, r, sp) ** 2
+
+
+def winch_mass(lw: Num, sp: StationParams) -> Num:
+    """m(lw) = m0 + ρt lw (matters when the station rides on a drone)."""
+    return sp.m0 + sp.rho * lw
+
+
+def thresholds(design: Num, lt: Num, sp: StationParams) -> tuple[Num, Num]:
+    """XI, XII in use: shifted by the hanging-tether compression if adaptive (SPEC §4)."""
+    XI, XII = design[4], design[5]
+    if sp.adaptive_thresholds:
+        delta = sp.rho * sp.g * lt / (2 * spring_stiffness(design[0], sp))
+        XI, XII = XI + delta, XII + delta
+    return XI, XII
+
+
+def dead_zone(xs: Num, XI: Num, XII: Num, switching: Switching, scale: Num) -> Num:
+    """e = xs - XII above XII, xs - XI below XI, 0 between (zone II)."""
+    return switching.max0(xs - XII, scale) - switching.max0(XI - xs, scale)
+
+
+@dataclass(frozen=True)
+class StationOutputs:
+    """Station state derivative and the signals the cost and the tether need."""
+
+    s_dot: Num
+    l_free: Num  # free tether length lt + xs
+    torque: Num  # motor torque after saturation
+    error: Num  # dead-zone error e
+    f_stop: Num  # end-stop force on the pulley
+
+
+def station_rhs(
+    s: Num, f_w: Num, design: Num, sp: StationParams, switching: Switching = EXACT
+) -> StationOutputs:
+    """Pulley/spring, drum and speed loop under the tether tension f_w at the base.
+
+    Every switch (dead zone, stops, torque limit) is smoothed at its scale / sharpness in the
+    smooth law: xsmax for lengths, T_max for the torque.
+    """
+    xs, vxs, lt, omega, eint = s[0], s[1], s[2], s[3], s[4]
+    xsmax, r, KINT, KPROP = design[0], design[1], design[2], design[3]
+    lw = sp.L_tot - lt
+    R = drum_radius(lw, r, sp)
+    J = drum_inertia(lw, r, sp)
+    dJ_dlw = sp.rho * (r**2 + 2 * lw * sp.d_tau**2 / (np.pi * sp.W))
+    # pulley on the spring, end stops as stiff one-sided springs
+    f_stop = sp.k_stop * (switching.max0(-xs, xsmax) - switching.max0(xs - xsmax, xsmax))
+    axs = (f_w - spring_stiffness(xsmax, sp) * xs - sp.c_p * vxs + f_stop) / sp.m_p
+    # dead-zone reel-speed reference, integral holds in zone II
+    XI, XII = thresholds(design, lt, sp)
+    e = dead_zone(xs, XI, XII, switching, xsmax)
+    omega_ref = (KPROP * e + KINT * eint) / R
+    # speed loop with tension compensation and torque saturation; d(Jω)/dt = torques
+    sign = 1.0 if sp.torque_sign == "fix" else -1.0
+    load = sign * R * f_w
+    T = switching.clamp(sp.K_omega * (omega_ref - omega) - load, -sp.T_max, sp.T_max, sp.T_max)
+    lt_dot = R * omega
+    J_dot = -dJ_dlw * lt_dot
+    omega_dot = (T + load - sp.b_w * omega - J_dot * omega) / J
+    s_dot = ca.vertcat(vxs, axs, lt_dot, omega_dot, e)
+    return StationOutputs(s_dot=s_dot, l_free=lt + xs, torque=T, error=e, f_stop=f_stop)

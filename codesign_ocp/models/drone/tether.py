@@ -1,0 +1,307 @@
+"""Lumped-mass tether in the vertical plane through its ends (thesis §3.2, (3.16)-(3.28)).
+
+Ns segments, Ns + 1 nodes; node 0 is the anchor (a base station, or a drone carrying one),
+node Ns the drone it holds. The Ns - 1 interior nodes carry the states ξ_i = [x, ẋ, y, ẏ]
+(3.18) in planar coordinates relative to the anchor: x horizontal towards the drone, y up.
+Also the static elastic catenary (the reference the lumped model must reproduce) and the static
+equilibrium of the lumped chain (initial states).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import fsolve
+
+from .switching import EXACT, Num, Switching
+
+_REG = 1e-12  # [m^2] keeps lengths differentiable where two points coincide
+# plain Newton: the stiff chain converges from a catenary guess, a line search stalls it
+NEWTON_OPTS = {"abstol": 1e-7, "max_iter": 50, "line_search": False}
+
+
+@dataclass(frozen=True)
+class TetherParams:
+    """Table 3.2 and the model options ([fix] defaults, thesis variants selectable).
+
+    ``stiffness_law``: ``fix`` k = EA/ls with EA = Fmax/εt; ``thesis`` (3.21) k = Fmax/(l εt).
+    ``damping_law``: ``fix`` β (v_{i+1} - v_i)·e_i; ``thesis`` (3.23) β |v_{i+1} - v_i|.
+    ``tension_scale``: width of the smoothed max(0, ·) is tension_scale / sharpness [N].
+    """
+
+    beta: float = 5.0
+    rho: float = 0.03
+    f_max: float = 5000.0
+    eps_break: float = 0.03
+    g: float = 9.81
+    stiffness_law: Literal["fix", "thesis"] = "fix"
+    damping_law: Literal["fix", "thesis"] = "fix"
+    tension_scale: float = 10.0
+
+    def __post_init__(self) -> None:
+        for key in ("rho", "f_max", "eps_break", "g", "tension_scale"):
+            if getattr(self, key) <= 0:
+                raise ValueError(f"{key}: must be positive, got {getattr(self, key)}")
+        if self.beta < 0:
+            raise ValueError(f"beta: must be >= 0, got {self.beta}")
+        for key in ("stiffness_law", "damping_law"):
+            if getattr(self, key) not in ("fix", "thesis"):
+                raise ValueError(f"{key}: 'fix' or 'thesis', got {getattr(self, key)!r}")
+
+    def effective_EA(self, n_segments: int) -> float:
+        """Axial rigidity k·ls of the chosen stiffness law [N]."""
+        ea = self.f_max / self.eps_break
+        return ea if self.stiffness_law == "fix" else ea / n_segments
+
+
+def check_segments(n_segments: int) -> int:
+    """Validate a segment count (an int >= 2, so that there is an interior node)."""
+    if int(n_segments) != n_segments or n_segments < 2:
+        raise ValueError(f"n_segments: an integer >= 2 is needed, got {n_segments}")
+    return int(n_segments)
+
+
+def n_states(n_segments: int) -> int:
+    """4 (Ns - 1) states of the interior nodes."""
+    return 4 * (check_segments(n_segments) - 1)
+
+
+def state_names(n_segments: int) -> list[str]:
+    """Names of the node states in their order ξ_i = [x, vx, y, vy], i = 1..Ns-1."""
+    return [f"node{i}.{c}" for i in range(1, n_segments) for c in ("x", "vx", "y", "vy")]
+
+
+def plane_axis(anchor: Num, end: Num) -> Num:
+    """Horizontal unit vector from the anchor towards the end, (3.17) without atan."""
+    dx, dy = end[0] - anchor[0], end[1] - anchor[1]
+    h = ca.sqrt(dx**2 + dy**2 + _REG)
+    return ca.vertcat(dx / h, dy / h, 0)
+
+
+def to_plane(point: Num, anchor: Num, axis: Num) -> tuple[Num, Num]:
+    """(3.16): planar coordinates (x, y) of a 3-D point (or velocity difference)."""
+    d = point - anchor
+    return ca.dot(d, axis), d[2]
+
+
+def from_plane(x: Num, y: Num, anchor: Num, axis: Num) -> Num:
+    """(3.28): 3-D point from planar coordinates (row vectors give one column per node)."""
+    n = x.shape[1] if hasattr(x, "shape") and len(x.shape) == 2 else 1
+    return ca.repmat(anchor, 1, n) + ca.mtimes(axis, x) + ca.mtimes(ca.DM([0, 0, 1]), y)
+
+
+def segment_forces(
+    px: Num,
+    py: Num,
+    vx: Num,
+    vy: Num,
+    l_free: Num,
+    tp: TetherParams,
+    switching: Switching | None = EXACT,
+) -> tuple[Num, Num, Num, Num]:
+    """Tension of every segment and its unit vector, from all Ns + 1 node positions/velocities.
+
+    (3.20)-(3.24) with the [fix]es: tension = max(0, k (L - ls) + Fβ) along e_i = d_i / L_i.
+    ``switching=None`` drops the max (statics, where every segment is taut).
+    Returns (tension, ex, ey, length) as row vectors of Ns entries.
+    """
+    ns = px.numel() - 1
+    dx, dy = px[1:] - px[:-1], py[1:] - py[:-1]
+    length = ca.sqrt(dx**2 + dy**2 + _REG)
+    ex, ey = dx / length, dy / length
+    dvx, dvy = vx[1:] - vx[:-1], vy[1:] - vy[:-1]
+    ls = l_free / ns
+    if tp.stiffness_law == "fix":
+        k = tp.f_max / tp.eps_break / ls
+    else:
+        k = tp.f_max / (l_free * tp.eps_break)
+    if tp.damping_law == "fix":
+        f_beta = tp.beta * (dvx * ex + dvy * ey)
+    else:
+        f_beta = tp.beta * ca.sqrt(dvx**2 + dvy**2 + _REG)
+    tension = k * (length - ls) + f_beta
+    if switching is not None:
+        tension = switching.max0(tension, tp.tension_scale)
+    return tension, ex, ey, length
+
+
+def unpack_nodes(xi: Num, n_segments: int) -> tuple[Num, Num, Num, Num]:
+    """Interior node (x, vx, y, vy) as row vectors from the stacked state ξ."""
+    m = ca.reshape(xi, 4, n_segments - 1)
+    return m[0, :], m[1, :], m[2, :], m[3, :]
+
+
+@dataclass(frozen=True)
+class TetherOutputs:
+    """Result of the tether model at one instant."""
+
+    xi_dot: Num  # state derivative of the interior nodes
+    f_anchor: Num  # 3-D force of the tether on the anchor
+    f_end: Num  # 3-D force of the tether on the drone at its end
+    # (both include the weight of the half segment lumped at the end node, so that the ends
+    # carry the whole tether weight as the continuous catenary does; (3.27) leaves it out)
+    tension: Num  # row vector of the Ns segment tensions
+    nodes: Num  # 3 x (Ns + 1) node positions
+
+
+def tether_dynamics(
+    xi: Num,
+    anchor_pos: Num,
+    anchor_vel: Num,
+    end_pos: Num,
+    end_vel: Num,
+    l_free: Num,
+    tp: TetherParams,
+    n_segments: int,
+    switching: Switching = EXACT,
+) -> TetherOutputs:
+    """(3.26)-(3.28): node accelerations and the end forces, in 3-D, for a tether of l_free."""
+    axis = plane_axis(anchor_pos, end_pos)
+    xb, yb = to_plane(end_pos, anchor_pos, axis)
+    vxb, vyb = to_plane(end_vel, anchor_vel, axis)
+    x, vx, y, vy = unpack_nodes(xi, n_segments)
+    px, py = ca.horzcat(0, x, xb), ca.horzcat(0, y, yb)
+    tension, ex, ey, _ = segment_forces(
+        px, py, ca.horzcat(0, vx, vxb), ca.horzcat(0, vy, vyb), l_free, tp, switching
+    )
+    fx, fy = tension * ex, tension * ey  # force of segment i on node i (node i+1: minus)
+    m_node = tp.rho * l_free / n_segments
+    ax = (fx[1:] - fx[:-1]) / m_node
+    ay = (fy[1:] - fy[:-1]) / m_node - tp.g
+    xi_dot = ca.reshape(ca.vertcat(vx, ax, vy, ay), 4 * (n_segments - 1), 1)
+    zero = ca.DM.zeros(3, 1)
+    half_weight = ca.vertcat(0, 0, 0.5 * m_node * tp.g)  # end nodes carry half a segment
+    return TetherOutputs(
+        xi_dot=xi_dot,
+        f_anchor=from_plane(fx[0], fy[0], zero, axis) - half_weight,
+        f_end=-from_plane(fx[-1], fy[-1], zero, axis) - half_weight,
+        tension=tension,
+        nodes=from_plane(px, py, anchor_pos, axis),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# statics
+
+
+@dataclass(frozen=True)
+class Catenary:
+    """Static elastic catenary from A = (0, 0) to B = (span, rise) in its vertical plane.
+
+    H: horizontal tension; VA, VB: vertical tension components at A and B (positive up along
+    the tether from A to B); forces of the tether on A = (H, VA), on B = (-H, -VB).
+    """
+
+    span: float
+    rise: float
+    length: float
+    w: float
+    EA: float
+    H: float
+    VA: float
+
+    @property
+    def VB(self) -> float:
+        return self.VA + self.w * self.length
+
+    @property
+    def f_start(self) -> np.ndarray:
+        return np.array([self.H, self.VA])
+
+    @property
+    def f_end(self) -> np.ndarray:
+        return -np.array([self.H, self.VB])
+
+    def points(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Planar (x, y) of the material points at unstretched arc lengths s from A."""
+        return _catenary_xy(self.H, self.VA, np.asarray(s, float), self.w, self.EA)
+
+    @property
+    def sag(self) -> float:
+        """Largest vertical distance of the tether below the chord AB."""
+        x, y = self.points(np.linspace(0.0, self.length, 4001))
+        return float(np.max(self.rise * x / self.span - y))
+
+
+def _catenary_xy(H, VA, s, w, EA):
+    V = VA + w * s
+    x = H * s / EA + H / w * (np.arcsinh(V / H) - np.arcsinh(VA / H))
+    y = (VA * s + 0.5 * w * s**2) / EA + (np.hypot(H, V) - np.hypot(H, VA)) / w
+    return x, y
+
+
+def elastic_catenary(span: float, rise: float, length: float, w: float, EA: float) -> Catenary:
+    """Solve the elastic catenary (unknowns H, VA) through two fixed points.
+
+    span > 0 horizontal distance, rise vertical (B above A if positive), length the unstretched
+    length, w the weight per unstretched length [N/m], EA the axial rigidity [N].
+    """
+    if span <= 0:
+        raise ValueError(f"span: must be positive (not a vertical tether), got {span}")
+    for key, v in (("length", length), ("w", w), ("EA", EA)):
+        if v <= 0:
+            raise ValueError(f"{key}: must be positive, got {v}")
+    # Peyrot-Goulois starting point of the inextensible catenary
+    slack = (length**2 - rise**2) / span**2 - 1.0
+    lam = np.sqrt(3.0 * slack) if slack > 1e-6 else 1e-3
+    h0 = w * span / (2.0 * lam)
+    va0 = 0.5 * w * (rise / np.tanh(lam) - length)
+
+    def residual(z):
+        H, VA = h0 * np.exp(z[0]), z[1] * h0
+        x, y = _catenary_xy(H, VA, np.array(length), w, EA)
+        return [x / span - 1.0, (y - rise) / span]
+
+    z, _, ok, msg = fsolve(residual, [0.0, va0 / h0], full_output=True, xtol=1e-13)
+    if ok != 1 or np.max(np.abs(residual(z))) > 1e-9:
+        raise RuntimeError(f"elastic catenary did not converge: {msg}")
+    return Catenary(span, rise, length, w, EA, float(h0 * np.exp(z[0])), float(z[1] * h0))
+
+
+def static_nodes(
+    span: float,
+    rise: float,
+    l_free: float,
+    tp: TetherParams,
+    n_segments: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Static equilibrium of the lumped chain between (0, 0) and (span, rise).
+
+    Newton (CasADi rootfinder) from the elastic catenary at the nodes' material points.
+    Returns (ξ with zero velocities, planar force on the anchor, planar force on the end).
+    """
+    n_segments = check_segments(n_segments)
+    cat = elastic_catenary(span, rise, l_free, tp.rho * tp.g, tp.effective_EA(n_segments))
+    s = np.arange(1, n_segments) * l_free / n_segments
+    x0, y0 = cat.points(s)
+    q = ca.SX.sym("q", 2 * (n_segments - 1))
+    res, fa, fe, tension = _static_residual(q, span, rise, l_free, tp, n_segments)
+    solver = ca.rootfinder("static", "newton", ca.Function("r", [q], [res]), NEWTON_OPTS)
+    q_sol = solver(ca.vertcat(x0, y0))
+    fa_val, fe_val, t_val = (
+        np.array(f).ravel() for f in ca.Function("f", [q], [fa, fe, tension])(q_sol)
+    )
+    if t_val.min() <= 0:
+        raise RuntimeError("static tether: a segment is slack at equilibrium")
+    q_sol = np.array(q_sol).ravel()
+    n = n_segments - 1
+    xi = np.zeros(4 * n)
+    xi[0::4], xi[2::4] = q_sol[:n], q_sol[n:]
+    return xi, fa_val, fe_val
+
+
+def _static_residual(q, span, rise, l_free, tp, n_segments):
+    """Net force on every interior node at rest, and the planar end forces."""
+    n = n_segments - 1
+    px = ca.horzcat(0, q[:n].T, span)
+    py = ca.horzcat(0, q[n:].T, rise)
+    zero = ca.DM.zeros(1, n_segments + 1)
+    tension, ex, ey, _ = segment_forces(px, py, zero, zero, l_free, tp, None)
+    fx, fy = tension * ex, tension * ey
+    w_node = tp.rho * l_free / n_segments * tp.g
+    res = ca.vertcat((fx[1:] - fx[:-1]).T, (fy[1:] - fy[:-1] - w_node).T)
+    half = ca.vertcat(0, 0.5 * w_node)
+    return res, ca.vertcat(fx[0], fy[0]) - half, -ca.vertcat(fx[-1], fy[-1]) - half, tension
