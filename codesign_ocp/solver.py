@@ -44,10 +44,15 @@ def _ipopt_options(options: Mapping[str, Any] | None) -> dict:
 
 
 class Solver:
-    """Solves a `TranscribedNLP` with IPOPT; the nlpsol object is built once per option set."""
+    """Solves a `TranscribedNLP` with IPOPT; the nlpsol object is built once per option set.
+
+    expand=False (default) keeps the NLP an MX graph of mapped SX Functions: set-up is fast and
+    does not grow with an expanded graph; expand=True makes it one SX graph, slower to set up
+    (derivatives of the whole graph) and faster to evaluate. benchmarks/transcription.py has both.
+    """
 
     def __init__(
-        self, nlp: TranscribedNLP, options: Mapping[str, Any] | None = None, expand: bool = True
+        self, nlp: TranscribedNLP, options: Mapping[str, Any] | None = None, expand: bool = False
     ) -> None:
         self.nlp = nlp
         self.options = _ipopt_options(options)

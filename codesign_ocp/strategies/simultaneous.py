@@ -15,7 +15,7 @@ def simultaneous(
     problem: Problem, transcription: dict, solver_options: dict, guess: Any = None, **_: Any
 ) -> StrategyResult:
     opts = dict(solver_options)
-    expand = opts.pop("expand", True)
+    expand = opts.pop("expand", False)
     nlp = TranscribedNLP(problem, **transcription)
     sol = Solver(nlp, opts, expand=expand).solve(guess=guess)
     return StrategyResult(

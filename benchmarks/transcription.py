@@ -1,0 +1,133 @@
+"""Build and solve time of the mapped transcription against a naive Opti build, N = 250 ... 8000.
+
+Problem: the cart-pole swing-up (examples.cart_pole), trapezoidal scheme for the side-by-side
+(the naive build writes the same defects one interval at a time with casadi.Opti), and the
+mapped Radau-3 build as well. Build time = NLP assembly + nlpsol set-up (SX expansion included);
+solve time = IPOPT's own wall time. Writes benchmarks/results/transcription.json.
+
+    python benchmarks/transcription.py [--sizes 250 500 1000 2000 4000 8000] [--naive-max 2000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from codesign_ocp import examples
+from codesign_ocp.atomic import write_json
+from codesign_ocp.nlp import TranscribedNLP
+from codesign_ocp.solver import Solver
+
+QUIET = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"}
+
+
+def mapped(N: int, scheme: str, expand: bool) -> dict:
+    t = time.perf_counter()
+    nlp = TranscribedNLP(examples.cart_pole(N), scheme, 3)
+    t_assemble = time.perf_counter() - t
+    solver = Solver(nlp, {"tol": 1e-8}, expand=expand)
+    t = time.perf_counter()
+    solver.function()
+    t_setup = time.perf_counter() - t
+    sol = solver.solve()
+    return {"N": N, "scheme": scheme, "expand": expand, "build_s": t_assemble + t_setup, "assemble_s": t_assemble,
+            "setup_s": t_setup, "solve_s": sol.time_solve_s, "objective": sol.objective,
+            "status": sol.status, "iterations": sol.iterations, **nlp.sizes()}
+
+
+def naive(N: int) -> dict:
+    """What a hand-written Opti script does: one constraint per interval, in a Python loop."""
+    m1, m2, ell, g, T = 1.0, 0.3, 0.5, 9.81, 2.0
+    t = time.perf_counter()
+    opti = ca.Opti()
+    X = opti.variable(4, N + 1)
+    U = opti.variable(1, N)
+
+    def f(x, u):
+        c, s = ca.cos(x[1]), ca.sin(x[1])
+        a1 = (ell * m2 * s * x[3] ** 2 + u + m2 * g * c * s) / (m1 + m2 * (1 - c**2))
+        a2 = -(ell * m2 * c * s * x[3] ** 2 + u * c + (m1 + m2) * g * s) / (
+            ell * m1 + ell * m2 * (1 - c**2))
+        return ca.vertcat(x[2], x[3], a1, a2)
+
+    h = T / N
+    J = 0
+    for k in range(N):
+        fk, fk1 = f(X[:, k], U[k]), f(X[:, k + 1], U[k])
+        opti.subject_to(X[:, k + 1] == X[:, k] + h / 2 * (fk + fk1))
+        opti.subject_to(opti.bounded(-20, U[k], 20))
+        opti.subject_to(opti.bounded(-2, X[0, k + 1], 2))
+        J = J + h * U[k] ** 2
+    opti.subject_to(X[:, 0] == 0)
+    opti.subject_to(X[:, N] == ca.vertcat(1.0, math.pi, 0, 0))
+    opti.set_initial(X[0, :], np.linspace(0, 1, N + 1))
+    opti.set_initial(X[1, :], np.linspace(0, math.pi, N + 1))
+    opti.minimize(J)
+    opti.solver("ipopt", {"expand": True, "record_time": True, **QUIET}, {"tol": 1e-8})
+    t_assemble = time.perf_counter() - t
+    t = time.perf_counter()
+    sol = opti.solve()
+    t_total = time.perf_counter() - t
+    st = sol.stats()
+    t_ipopt = float(st.get("t_wall_total", 0.0))
+    return {"N": N, "scheme": "trapezoidal (Opti, loop)", "build_s": t_assemble + t_total - t_ipopt,
+            "assemble_s": t_assemble, "setup_s": t_total - t_ipopt, "solve_s": t_ipopt,
+            "objective": float(sol.value(J)), "status": st["return_status"],
+            "iterations": st["iter_count"]}
+
+
+def growth_exponent(rows: list[dict], key: str) -> float:
+    n = np.array([r["N"] for r in rows], float)
+    y = np.array([r[key] for r in rows], float)
+    return float(np.polyfit(np.log(n), np.log(y), 1)[0])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[250, 500, 1000, 2000, 4000, 8000])
+    ap.add_argument("--naive-max", type=int, default=2000)
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "transcription.json"))
+    args = ap.parse_args()
+    results: dict = {"problem": "cart_pole", "machine": platform.processor() or platform.machine(),
+                     "python": platform.python_version(), "casadi": ca.__version__,
+                     "mapped": {}, "naive": []}
+    for scheme, expand in (("trapezoidal", False), ("trapezoidal", True), ("radau", False)):
+        rows = []
+        for N in args.sizes:
+            r = mapped(N, scheme, expand)
+            rows.append(r)
+            print(f"mapped {scheme:12s} expand={expand!s:5s} N={N:5d} build {r['build_s']:7.3f} s"
+                  f"  solve {r['solve_s']:7.3f} s  J={r['objective']:.6f} {r['status']}")
+        key = scheme + (" (SX expanded)" if expand else "")
+        results["mapped"][key] = {
+            "rows": rows, "build_exponent": growth_exponent(rows, "build_s"),
+            "solve_exponent": growth_exponent(rows, "solve_s")}
+    for N in [n for n in args.sizes if n <= args.naive_max]:
+        r = naive(N)
+        results["naive"].append(r)
+        print(f"naive  trapezoidal  N={N:5d} build {r['build_s']:7.3f} s  "
+              f"solve {r['solve_s']:7.3f} s  J={r['objective']:.6f} {r['status']}")
+    ref = {r["N"]: r for r in results["mapped"]["trapezoidal"]["rows"]}
+    results["speedup_build"] = {str(r["N"]): r["build_s"] / ref[r["N"]]["build_s"]
+                                for r in results["naive"] if r["N"] in ref}
+    results["targets"] = {
+        "build_exponent_max": 1.2,
+        "build_exponent": results["mapped"]["trapezoidal"]["build_exponent"],
+        "speedup_at_1000_min": 10.0,
+        "speedup_at_1000": results["speedup_build"].get("1000"),
+    }
+    for k, v in results["targets"].items():
+        print(f"{k}: {v}")
+    write_json(Path(args.out), results)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
