@@ -159,8 +159,13 @@ class TranscribedNLP:
         ubw.append(_vals(self.designs, "ub")[perm] / self.d_scale[perm])
         Dphys = D * ca.DM(self.d_scale) if self.nd else D
 
+        # NLP parameters: fixed parameters (defaults, then one block per scenario), then each
+        # scenario's data samples, so that neither needs a rebuild to change
         S = len(pb.scenarios)
-        P = ca.MX.sym("p", self.np_ * (1 + S))
+        data_times = [self._data_times(sc) for sc in pb.scenarios]
+        sizes = [self.np_ * (1 + S)] + [self.nw * t.size for t in data_times]
+        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        P = ca.MX.sym("p", int(offsets[-1]))
         self.P = P
         self.layouts: list[ScenarioLayout] = []
         objective = 0
@@ -169,6 +174,10 @@ class TranscribedNLP:
         for si, sc in enumerate(pb.scenarios):
             N = sc.N
             Ps = P[self.np_ * (1 + si) : self.np_ * (2 + si)]
+            n_dt = data_times[si].size
+            data_sl = slice(int(offsets[1 + si]), int(offsets[2 + si]))
+            W_all = ca.reshape(P[data_sl], self.nw, n_dt) if self.nw else ca.MX(0, n_dt)
+            n_int = len(tr.data_taus) * N
             frac = sc.interval_fractions()
             cum = np.concatenate([[0.0], np.cumsum(frac)])
             cum[-1] = 1.0
@@ -232,7 +241,7 @@ class TranscribedNLP:
             U = ca.vertcat(*u_rows) if u_rows else ca.MX(0, N)
 
             # defects and quadrature, mapped over the intervals
-            Wd = self._data_matrix(sc, t_guess, frac, tr.data_taus)
+            Wd = W_all[:, :n_int]
             Xp = Xs * ca.repmat(ca.DM(self.x_scale), 1, N + 1)
             Xcp = Xcs * ca.repmat(ca.DM(self.x_scale), 1, nc * N) if nc else ca.MX(nx, 0)
             t0row = sc.t0 + (T - sc.t0) * ca.DM(cum[:-1]).T
@@ -262,6 +271,7 @@ class TranscribedNLP:
             p_start = len(G)
             if path:
                 self._add_path(
+                    W_all[:, n_int:],
                     sc,
                     path,
                     G,
@@ -371,13 +381,38 @@ class TranscribedNLP:
         hi = np.array([sc.bounds.get(v.name, (v.lb, v.ub))[1] for v in self.states], float)
         return lo, hi
 
-    def _data_matrix(self, sc: Scenario, grid: np.ndarray, frac, taus) -> ca.DM:
-        """Data inputs sampled at the scheme's evaluation points: (nw, len(taus) * N)."""
-        if not self.nw:
-            return ca.DM(0, len(taus) * sc.N)
+    def _data_times(self, sc: Scenario) -> np.ndarray:
+        """Where a scenario's data are sampled: the scheme's evaluation points of every interval,
+        then the grid points (path constraints), then the interior points if constrained there."""
+        tr = self.transcription
+        frac = sc.interval_fractions()
+        cum = np.concatenate([[0.0], np.cumsum(frac)])
+        cum[-1] = 1.0
+        grid = sc.t0 + (sc.tf - sc.t0) * cum
         h = np.diff(grid)
-        t = (grid[:-1, None] + h[:, None] * np.asarray(taus)[None, :]).ravel()
-        return ca.DM(self.sample_data(sc, t))
+        parts = [(grid[:-1, None] + h[:, None] * np.asarray(tr.data_taus)[None, :]).ravel(), grid]
+        if self.path_at_interior and tr.n_interior:
+            parts.append((grid[:-1, None] + h[:, None] * tr.interior_taus[None, :]).ravel())
+        return np.concatenate(parts)
+
+    def data_matrix(self, lay: ScenarioLayout, sources: dict | None = None) -> np.ndarray:
+        """Data samples of a scenario (nw, n): the first len(data_taus) * N columns are the
+        interval evaluation points, interval by interval. `sources` overrides `scenario.data`."""
+        src = dict(lay.scenario.data)
+        src.update(sources or {})
+        t = self._data_times(lay.scenario)
+        return (
+            np.vstack(
+                [
+                    evaluate_source(
+                        src[v.name], t, f"scenario {lay.scenario.name!r} data {v.name!r}"
+                    )
+                    for v in self.data_inputs
+                ]
+            )
+            if self.nw
+            else np.zeros((0, t.size))
+        )
 
     def sample_data(self, sc: Scenario, t: np.ndarray) -> np.ndarray:
         """Data inputs of a scenario at times t: (nw, len(t))."""
@@ -393,7 +428,7 @@ class TranscribedNLP:
         )
 
     def _add_path(
-        self, sc, path, G, g_parts, lbg, ubg, gsc, Xp, Xcp, U, Dphys, Ps, T, cum, frac, grid
+        self, W_path, sc, path, G, g_parts, lbg, ubg, gsc, Xp, Xcp, U, Dphys, Ps, T, cum, frac, grid
     ) -> None:
         pb, tr, N = self.problem, self.transcription, sc.N
         args = [
@@ -413,7 +448,7 @@ class TranscribedNLP:
         hi = np.concatenate([c.ub for c in path]) / scale
         node_u = U[:, np.minimum(np.arange(N + 1), N - 1).tolist()]
         t_nodes = sc.t0 + (T - sc.t0) * ca.DM(cum).T
-        val = fp.map(N + 1)(Xp, node_u, Dphys, Ps, ca.DM(self.sample_data(sc, grid)), t_nodes)
+        val = fp.map(N + 1)(Xp, node_u, Dphys, Ps, W_path[:, : N + 1], t_nodes)
         g_parts.append(ca.vec(val))
         G.add("path", np.tile(comp, N + 1), sc.name, np.repeat(grid, npth))
         gsc.append(np.tile(scale, N + 1))
@@ -425,7 +460,7 @@ class TranscribedNLP:
             t_int = sc.t0 + (sc.tf - sc.t0) * t_rel
             uc = U[:, np.repeat(np.arange(N), nc).tolist()]
             tint = sc.t0 + (T - sc.t0) * ca.DM(t_rel).T
-            val = fp.map(N * nc)(Xcp, uc, Dphys, Ps, ca.DM(self.sample_data(sc, t_int)), tint)
+            val = fp.map(N * nc)(Xcp, uc, Dphys, Ps, W_path[:, N + 1 :], tint)
             g_parts.append(ca.vec(val))
             G.add("path", np.tile(comp, N * nc), sc.name, np.repeat(t_int, npth))
             gsc.append(np.tile(scale, N * nc))
@@ -445,8 +480,11 @@ class TranscribedNLP:
         return s
 
     # ---- numeric helpers -------------------------------------------------------------
-    def parameter_vector(self, overrides: dict[str, float] | None = None) -> np.ndarray:
-        """NLP parameter values: defaults, then scenario overrides, then `overrides` (all)."""
+    def parameter_vector(
+        self, overrides: dict[str, float] | None = None, data: dict[str, dict] | None = None
+    ) -> np.ndarray:
+        """NLP parameter values: defaults, then scenario overrides, then `overrides` (all
+        scenarios); then the data samples, from `data` (scenario -> {name: source}) where given."""
         base = {v.name: v.init for v in self.params}
         base.update(overrides or {})
         blocks = [np.array([base[v.name] for v in self.params], float)]
@@ -454,7 +492,12 @@ class TranscribedNLP:
             vals = dict(base)
             vals.update({k: v for k, v in sc.parameters.items() if k not in (overrides or {})})
             blocks.append(np.array([vals[v.name] for v in self.params], float))
-        return np.concatenate(blocks) if self.np_ else np.zeros(0)
+        if not hasattr(self, "_default_data"):
+            self._default_data = [self.data_matrix(lay).ravel(order="F") for lay in self.layouts]
+        for lay, default in zip(self.layouts, self._default_data):
+            given = (data or {}).get(lay.scenario.name)
+            blocks.append(self.data_matrix(lay, given).ravel(order="F") if given else default)
+        return np.concatenate(blocks) if blocks else np.zeros(0)
 
     def design_vector(self, w: np.ndarray) -> np.ndarray:
         """Physical design values in declaration order from a scaled NLP vector."""

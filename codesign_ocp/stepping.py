@@ -70,7 +70,7 @@ def scheme_guess(
         xinit = np.array([sc.initial.get(v.name, v.init) for v in nlp.states], float)
         for n, v in ((x0 or {}).get(sc.name) or {}).items():
             xinit[[s.name for s in nlp.states].index(n)] = float(v)
-        W = np.array(nlp._data_matrix(sc, grid, lay.fractions, nlp.transcription.data_taus))
+        W = nlp.data_matrix(lay)
         nt = len(nlp.transcription.data_taus)
         ps = pvec[nlp.np_ * (1 + lay.index) : nlp.np_ * (2 + lay.index)]
         X = np.zeros((nlp.nx, lay.N + 1))
