@@ -197,7 +197,7 @@ class TetheredDroneModel:
             "cost": ca.Function("cost", args, [ca.sum1(terms)], names, ["L"]),
             "path": ca.Function("path", args, [g], names, ["g"]),
         }
-        keys = ["f_drone", "torque", "tension", "error", "f_stop"]
+        keys = ["f_drone", "torque", "tension", "error", "f_stop", "f_base"]
         outs["signals"] = ca.Function(
             "signals", args, [terms] + [sig[k] for k in keys], names, ["terms"] + keys
         )

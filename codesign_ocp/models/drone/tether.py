@@ -244,10 +244,12 @@ def elastic_catenary(span: float, rise: float, length: float, w: float, EA: floa
     for key, v in (("length", length), ("w", w), ("EA", EA)):
         if v <= 0:
             raise ValueError(f"{key}: must be positive, got {v}")
-    # Peyrot-Goulois starting point of the inextensible catenary
+    # start: Peyrot-Goulois inextensible catenary, or the straight stretched tether if tighter
+    chord = np.hypot(span, rise)
     slack = (length**2 - rise**2) / span**2 - 1.0
     lam = np.sqrt(3.0 * slack) if slack > 1e-6 else 1e-3
-    h0 = w * span / (2.0 * lam)
+    h0 = max(w * span / (2.0 * lam), EA * (chord / length - 1.0) * span / chord)
+    lam = w * span / (2.0 * h0)
     va0 = 0.5 * w * (rise / np.tanh(lam) - length)
 
     def residual(z):
