@@ -118,7 +118,8 @@ class _Translator:
         self.unavailable, self.states = unavailable, states
 
     def fail(self, message: str) -> InputError:
-        return InputError(f"in {self.shown!r}: {message}")
+        shown = self.shown if len(self.shown) <= 60 else self.shown[:57] + "..."
+        return InputError(f"in {shown!r}: {message}")
 
     def source(self, node: ast.AST) -> str:
         seg = ast.get_source_segment(self.text, node) or "?"
@@ -144,7 +145,7 @@ class _Translator:
                 )
             out = op(self.visit(node.left), self.visit(node.right))
             if out.is_constant() and not math.isfinite(float(ca.evalf(out))):
-                raise self.fail(f"{self.source(node)} is not a finite number")
+                raise self.fail(f"{self.source(node)} is not finite")
             return out
         if isinstance(node, ast.Compare):
             return self.compare(node)

@@ -180,7 +180,8 @@ class _Places:
     def where(self, loc: Loc) -> tuple[str | None, int | None]:
         loc = self.trim(loc)
         for path, key in reversed(self.applied):
-            if loc[: len(path)] == path:
+            created = path[: len(loc)] == loc and loc not in self.lines
+            if loc[: len(path)] == path or created:
                 inner = f" ({format_loc(loc)})" if len(loc) > len(path) else ""
                 return f"--set {key}{inner}", None
         for n in range(len(loc), -1, -1):
@@ -643,8 +644,6 @@ class _Builder:
                     f"the guess tf = {sc.tf:g} is outside tf_bounds "
                     f"[{tf_bounds[0]:g}, {tf_bounds[1]:g}]",
                 )
-            if sc.tf_bounds is not None and not sc.free_tf:
-                raise self.error((*loc, "tf_bounds"), "tf_bounds need free_tf: true")
             if sc.mesh is not None and len(sc.mesh) != sc.N:
                 raise self.error((*loc, "mesh"), f"mesh has {len(sc.mesh)} widths, N = {sc.N}")
             for d in p.data_inputs:

@@ -414,7 +414,12 @@ def _message(err: dict) -> tuple[Loc, str]:
     loc, kind, value = tuple(err["loc"]), err["type"], err.get("input")
     if "[key]" in loc:
         loc = loc[: loc.index("[key]")]
-        return loc, f"key {show(loc[-1])} must be a name (a string)"
+        hint = (
+            " (quote words YAML reads as true/false: 'on', 'no', ...)"
+            if isinstance(loc[-1], bool)
+            else ""
+        )
+        return loc, f"key {show(loc[-1])} must be a name (a string){hint}"
     if kind == "codesign":
         return loc, str(err["ctx"]["message"])
     if kind == "missing":

@@ -1,0 +1,20 @@
+# expect: line 7: states.v: state 'v' has no dynamics
+name: t
+parameters:
+  g: 9.81
+states:
+  x: {lb: 0, ub: 10}
+  v: {}
+controls:
+  u: {lb: -1, ub: 1}
+dynamics:
+  x: v
+cost:
+  lagrange:
+    - {name: effort, expr: u^2}
+scenarios:
+  - name: nominal
+    tf: 1.0
+    N: 10
+    initial: {x: 0, v: 0}
+    final: {x: 1, v: 0}

@@ -1,0 +1,18 @@
+# expect: no cost term
+name: t
+parameters:
+  g: 9.81
+states:
+  x: {lb: 0, ub: 10}
+  v: {}
+controls:
+  u: {lb: -1, ub: 1}
+dynamics:
+  x: v
+  v: u
+scenarios:
+  - name: nominal
+    tf: 1.0
+    N: 10
+    initial: {x: 0, v: 0}
+    final: {x: 1, v: 0}

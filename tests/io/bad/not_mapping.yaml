@@ -1,0 +1,3 @@
+# expect: line 2: must hold a mapping
+- a
+- b

@@ -1,0 +1,23 @@
+# expect: line 17: cost.mayer[0].expr: in 'x': 'x' is a state: write initial(x) or final(x)
+name: t
+parameters:
+  g: 9.81
+states:
+  x: {lb: 0, ub: 10}
+  v: {}
+controls:
+  u: {lb: -1, ub: 1}
+dynamics:
+  x: v
+  v: u
+cost:
+  lagrange:
+    - {name: effort, expr: u^2}
+  mayer:
+    - {name: end, expr: x}
+scenarios:
+  - name: nominal
+    tf: 1.0
+    N: 10
+    initial: {x: 0, v: 0}
+    final: {x: 1, v: 0}

@@ -1,0 +1,4 @@
+# expect: line 4: YAML syntax error
+name: t
+states:
+	x: {}

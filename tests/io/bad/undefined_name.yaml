@@ -1,0 +1,21 @@
+# expect: line 12: dynamics.v: in 'uu + g': unknown name 'uu'; did you mean 'u'?
+name: t
+parameters:
+  g: 9.81
+states:
+  x: {lb: 0, ub: 10}
+  v: {}
+controls:
+  u: {lb: -1, ub: 1}
+dynamics:
+  x: v
+  v: uu + g
+cost:
+  lagrange:
+    - {name: effort, expr: u^2}
+scenarios:
+  - name: nominal
+    tf: 1.0
+    N: 10
+    initial: {x: 0, v: 0}
+    final: {x: 1, v: 0}
