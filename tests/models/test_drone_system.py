@@ -46,17 +46,17 @@ def test_initial_state_is_a_static_equilibrium(law):
     assert dist < l_free < dist * 1.01
     # the base tension balances the spring
     ks = float(st.spring_stiffness(D0.xsmax, model.params.station))
-    sig = model.functions["signals"](x0, D0.vector, ref)
-    assert float(sig[5]) == pytest.approx(0.0, abs=1e-9)  # no stop force
-    assert np.linalg.norm(np.array(sig[6])) == pytest.approx(ks * 0.25, rel=1e-6)
+    sig = model.functions["signals"](x=x0, design=D0.vector, ref=ref)
+    assert float(sig["f_stop"]) == pytest.approx(0.0, abs=1e-9)
+    assert np.linalg.norm(np.array(sig["f_base"])) == pytest.approx(ks * 0.25, rel=1e-6)
 
 
 def test_cost_terms_and_constraints_at_hover():
     model = TetheredDroneModel(n_segments=5)
     x0 = model.initial_state(D0, np.array([10.0, 0.0, 20.0]))
     ref = np.r_[10.0, 0.0, 20.0, 0, 0, 0]
-    terms = np.array(model.functions["signals"](x0, D0.vector, ref)[0]).ravel()
-    f_drone = np.array(model.functions["signals"](x0, D0.vector, ref)[1]).ravel()
+    sig = model.functions["signals"](x=x0, design=D0.vector, ref=ref)
+    terms, f_drone = (np.array(sig[k]).ravel() for k in ("terms", "f_drone"))
     qp = model.params.quad
     assert terms[0] == pytest.approx(np.sum((x0[:3] - ref[:3]) ** 2))
     assert terms[1] == pytest.approx(np.sum(f_drone**2) / (qp.md * qp.g) ** 2)

@@ -210,62 +210,60 @@ class TetheredDroneModel:
         base tension equals ks·xs), winch at rest, integral zero.
 
         The drone settles slightly off p_ref (the position loops have no integral action);
-        the free length follows from the tension, not from the distance.
+        the free length follows from the tension, not from the distance. Newton on the whole
+        loop at rest, from the catenary that balances the spring with the drone at p_ref.
         """
-        p, lay = self.params, self.layout
         dv = np.asarray(design.vector if isinstance(design, StationDesign) else design, float)
-        base, p_ref = np.asarray(p.base, float), np.asarray(p_ref, float).ravel()
-        d = p_ref - base
-        span, rise = float(np.hypot(d[0], d[1])), float(d[2])
-        ea = p.tether.effective_EA(self.n_segments)
-        w = p.tether.rho * p.tether.g
-        ks = float(station.spring_stiffness(dv[0], p.station))
+        p_ref = np.asarray(p_ref, float).ravel()
+        sp, b, n = self.params.station, self.layout.blocks, self.n_segments - 1
 
         def xs_mid(lt):
-            lo, hi = station.thresholds(dv, lt, p.station)
-            return 0.5 * (lo + hi)
+            return 0.5 * sum(station.thresholds(dv, lt, sp))
+
+        # unknowns: drone position and attitude, node positions, lt; every velocity is zero
+        z = ca.SX.sym("z", 6 + 2 * n + 1)
+        x = ca.SX.zeros(self.layout.size)
+        x[0:3], x[6:9] = z[0:3], z[3:6]
+        x[b["station"].start + 0], x[b["station"].start + 2] = xs_mid(z[-1]), z[-1]
+        t0, t1 = b["tether"].start, b["tether"].stop  # nodes: [x, vx, y, vy] each
+        x[t0:t1:4], x[t0 + 2 : t1 : 4] = z[6 : 6 + n], z[6 + n : -1]
+        xdot = self.signals(x, ca.DM(dv), ca.DM(np.r_[p_ref, 0, 0, 0]))["xdot"]
+        res = ca.vertcat(  # accelerations: drone, body rates, nodes, pulley
+            xdot[3:6],
+            xdot[9:12],
+            xdot[t0 + 1 : t1 : 4],
+            xdot[t0 + 3 : t1 : 4],
+            xdot[b["station"].start + 1],
+        )
+        l_free, xi0 = self._balanced_catenary(dv, p_ref)
+        z0 = np.r_[p_ref, 0, 0, 0, xi0[0::4], xi0[2::4], l_free - float(xs_mid(l_free))]
+        solver = ca.rootfinder(
+            "equilibrium", "newton", ca.Function("r", [z], [res]), tether.NEWTON_OPTS
+        )
+        return np.array(ca.Function("x0", [z], [x])(solver(z0))).ravel()
+
+    def _balanced_catenary(self, dv: np.ndarray, p_ref: np.ndarray) -> tuple[float, np.ndarray]:
+        """Free length whose static catenary to p_ref pulls the base with ks·xs_mid, and the
+        lumped nodes at rest on it."""
+        p = self.params
+        d = p_ref - np.asarray(p.base, float)
+        span, rise = float(np.hypot(d[0], d[1])), float(d[2])
+        ea = p.tether.effective_EA(self.n_segments)
+        ks = float(station.spring_stiffness(dv[0], p.station))
 
         def tension_gap(L):
-            f = np.linalg.norm(tether.elastic_catenary(span, rise, L, w, ea).f_start)
-            return f - ks * float(xs_mid(L))
+            cat = tether.elastic_catenary(span, rise, L, p.tether.rho * p.tether.g, ea)
+            return np.linalg.norm(cat.f_start) - ks * 0.5 * float(
+                sum(station.thresholds(dv, L, p.station))
+            )
 
         chord = float(np.hypot(span, rise))
-        lo, hi = chord / (1 + 10 * ks * dv[0] / ea), chord * 1.5  # taut past any target
+        lo, hi = chord / (1 + 10 * ks * dv[0] / ea), chord * 1.5  # from taut to slack
         if tension_gap(hi) > 0:
             raise ValueError("design: the spring cannot balance the static tether tension")
         l_free = brentq(tension_gap, lo, hi, xtol=1e-10)
         xi0, _, _ = tether.static_nodes(span, rise, l_free, p.tether, self.n_segments)
-        # Newton on the whole closed loop at rest: unknowns = positions, attitude, nodes, lt
-        n = self.n_segments - 1
-        z = ca.SX.sym("z", 6 + 2 * n + 1)
-        lt = z[-1]
-        nodes = ca.reshape(
-            ca.vertcat(
-                z[6 : 6 + n].T, ca.DM.zeros(1, n), z[6 + n : 6 + 2 * n].T, ca.DM.zeros(1, n)
-            ),
-            4 * n,
-            1,
-        )
-        xd = ca.vertcat(z[0:3], ca.DM.zeros(3), z[3:6], ca.DM.zeros(3))
-        xs = xs_mid(lt)
-        x = ca.vertcat(xd, xs, 0, lt, 0, 0, nodes)
-        ref = ca.DM(np.r_[p_ref, 0, 0, 0])
-        xdot = self.signals(x, ca.DM(dv), ref)["xdot"]
-        b = lay.blocks
-        acc_nodes = ca.reshape(xdot[b["tether"]], 4, n)
-        res = ca.vertcat(
-            xdot[3:6],
-            xdot[9:12],
-            acc_nodes[1, :].T,
-            acc_nodes[3, :].T,
-            xdot[b["station"].start + 1],
-        )
-        solver = ca.rootfinder(
-            "equilibrium", "newton", ca.Function("r", [z], [res]), tether.NEWTON_OPTS
-        )
-        z0 = np.r_[p_ref, 0, 0, 0, xi0[0::4], xi0[2::4], l_free - float(xs_mid(l_free))]
-        z_sol = solver(z0)
-        return np.array(ca.Function("x0", [z], [x])(z_sol)).ravel()
+        return l_free, xi0
 
 
 # ---------------------------------------------------------------------------- simulation
@@ -340,7 +338,7 @@ def simulate(
     t, x, d = ca.SX.sym("t"), ca.SX.sym("x", model.layout.size), ca.SX.sym("d", dv.size)
     pr, vr, _ = ref_def.expression(t)
     ref = ca.vertcat(pr, vr)
-    terms = fn["signals"](x, d, ref)[0]
+    terms = fn["signals"](x=x, design=d, ref=ref)["terms"]
     dae = {"x": x, "p": d, "t": t, "ode": fn["ode"](x, d, ref), "quad": terms}
     opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000}
     integ = ca.integrator("sim", "cvodes", dae, t_grid[0], t_grid[1:], opts)
@@ -349,16 +347,16 @@ def simulate(
     Q = np.array(sol["qf"]).T[-1]
     ps, vs, _ = ref_def.sample(t_grid)
     R = np.hstack([ps, vs])
-    sig = fn["signals"].map(t_grid.size)(X.T, np.tile(dv[:, None], t_grid.size), R.T)
+    sig = fn["signals"].map(t_grid.size)(x=X.T, design=np.tile(dv[:, None], t_grid.size), ref=R.T)
     span = t_grid[-1] - t_grid[0]
     return SimulationResult(
         t=t_grid,
         x=X,
         layout=model.layout,
         ref=R,
-        f_drone=np.array(sig[1]).T,
-        torque=np.array(sig[2]).ravel(),
-        tension_max=np.array(sig[3]).reshape(t_grid.size, n_segments).max(axis=1),
+        f_drone=np.array(sig["f_drone"]).T,
+        torque=np.array(sig["torque"]).ravel(),
+        tension_max=np.array(sig["tension"]).reshape(t_grid.size, n_segments).max(axis=1),
         cost=float(Q.sum() / span),
         cost_terms=dict(zip(("tracking", "tether_force", "torque"), (Q / span).tolist())),
         design=dv,
