@@ -36,6 +36,7 @@ from .overrides import FLOAT_EXPONENT, Loc, apply_overrides
 from .schema import ProblemFile, SchemaError, SourceSpec, format_loc, show, validate_tree
 
 MAX_NODES = 200_000
+_PLAIN_TAGS = ("tag:yaml.org,2002:map", "tag:yaml.org,2002:seq")
 
 
 @dataclass
@@ -99,9 +100,13 @@ def read_yaml(path: Path) -> tuple[Any, dict[Loc, int]]:
         mark = e.problem_mark or e.context_mark
         what = e.problem or e.context or "syntax error"
         ctx = f" ({e.context})" if e.context and e.problem else ""
-        raise InputError(
-            f"YAML syntax error: {what}{ctx}", file=file, line=mark.line + 1 if mark else None
-        ) from None
+        kind = (
+            "YAML error"
+            if isinstance(e, yaml.constructor.ConstructorError)
+            else "YAML syntax error"
+        )
+        line = mark.line + 1 if mark else None
+        raise InputError(f"{kind}: {what}{ctx}", file=file, line=line) from None
     except yaml.YAMLError as e:
         raise InputError(f"YAML error: {e}", file=file) from None
     finally:
@@ -127,6 +132,13 @@ class _Tree:
             raise self.fail(node, loc, "recursive alias")
         if isinstance(node, yaml.ScalarNode):
             return self.loader.construct_object(node, deep=True)
+        if node.tag not in _PLAIN_TAGS:
+            raise self.fail(
+                node,
+                loc,
+                f"YAML error: could not determine a constructor for the "
+                f"tag {node.tag!r} (only plain mappings and lists are read)",
+            )
         self.stack.add(id(node))
         try:
             if isinstance(node, yaml.SequenceNode):
