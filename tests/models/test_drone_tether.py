@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from codesign_ocp.models.drone import tether as tt
+from codesign_ocp.models.drone.switching import Switching
 
 TP = tt.TetherParams()
 W = TP.rho * TP.g
@@ -102,7 +103,7 @@ def test_smooth_tension_approaches_exact():
     exact, *_ = tt.segment_forces(px, py, zero, zero, 2.0, TP)
     errs = []
     for s in (10.0, 100.0, 1000.0, 1e4):
-        sm, *_ = tt.segment_forces(px, py, zero, zero, 2.0, TP, tt.Switching("smooth", s))
+        sm, *_ = tt.segment_forces(px, py, zero, zero, 2.0, TP, Switching("smooth", s))
         errs.append(float(ca.mmax(ca.fabs(sm - exact))))
     assert all(a > b for a, b in zip(errs, errs[1:]))
     assert errs[-1] < 1e-2

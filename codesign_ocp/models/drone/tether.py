@@ -156,9 +156,11 @@ def tether_dynamics(
     l_free: Num,
     tp: TetherParams,
     n_segments: int,
-    switching: Switching = EXACT,
+    switching: Switching | None = EXACT,
 ) -> TetherOutputs:
-    """(3.26)-(3.28): node accelerations and the end forces, in 3-D, for a tether of l_free."""
+    """(3.26)-(3.28): node accelerations and the end forces, in 3-D, for a tether of l_free.
+
+    ``switching=None``: no max on the tension (statics)."""
     axis = plane_axis(anchor_pos, end_pos)
     xb, yb = to_plane(end_pos, anchor_pos, axis)
     vxb, vyb = to_plane(end_vel, anchor_vel, axis)
@@ -277,33 +279,20 @@ def static_nodes(
     """
     n_segments = check_segments(n_segments)
     cat = elastic_catenary(span, rise, l_free, tp.rho * tp.g, tp.effective_EA(n_segments))
-    s = np.arange(1, n_segments) * l_free / n_segments
-    x0, y0 = cat.points(s)
-    q = ca.SX.sym("q", 2 * (n_segments - 1))
-    res, fa, fe, tension = _static_residual(q, span, rise, l_free, tp, n_segments)
+    x0, y0 = cat.points(np.arange(1, n_segments) * l_free / n_segments)
+    # the dynamic model at rest, without the max (every segment is taut at equilibrium)
+    n = n_segments - 1
+    q = ca.SX.sym("q", 2 * n)
+    xi = ca.vec(ca.vertcat(q[:n].T, ca.DM.zeros(1, n), q[n:].T, ca.DM.zeros(1, n)))
+    zero = ca.DM.zeros(3)
+    out = tether_dynamics(
+        xi, zero, zero, ca.DM([span, 0, rise]), zero, l_free, tp, n_segments, None
+    )
+    res = ca.vertcat(out.xi_dot[1::4], out.xi_dot[3::4])
     solver = ca.rootfinder("static", "newton", ca.Function("r", [q], [res]), NEWTON_OPTS)
     q_sol = solver(ca.vertcat(x0, y0))
-    fa_val, fe_val, t_val = (
-        np.array(f).ravel() for f in ca.Function("f", [q], [fa, fe, tension])(q_sol)
-    )
+    results = ca.Function("f", [q], [xi, out.f_anchor[[0, 2]], out.f_end[[0, 2]], out.tension])
+    xi_val, fa_val, fe_val, t_val = (np.array(v).ravel() for v in results(q_sol))
     if t_val.min() <= 0:
         raise RuntimeError("static tether: a segment is slack at equilibrium")
-    q_sol = np.array(q_sol).ravel()
-    n = n_segments - 1
-    xi = np.zeros(4 * n)
-    xi[0::4], xi[2::4] = q_sol[:n], q_sol[n:]
-    return xi, fa_val, fe_val
-
-
-def _static_residual(q, span, rise, l_free, tp, n_segments):
-    """Net force on every interior node at rest, and the planar end forces."""
-    n = n_segments - 1
-    px = ca.horzcat(0, q[:n].T, span)
-    py = ca.horzcat(0, q[n:].T, rise)
-    zero = ca.DM.zeros(1, n_segments + 1)
-    tension, ex, ey, _ = segment_forces(px, py, zero, zero, l_free, tp, None)
-    fx, fy = tension * ex, tension * ey
-    w_node = tp.rho * l_free / n_segments * tp.g
-    res = ca.vertcat((fx[1:] - fx[:-1]).T, (fy[1:] - fy[:-1] - w_node).T)
-    half = ca.vertcat(0, 0.5 * w_node)
-    return res, ca.vertcat(fx[0], fy[0]) - half, -ca.vertcat(fx[-1], fy[-1]) - half, tension
+    return xi_val, fa_val, fe_val
