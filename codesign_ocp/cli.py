@@ -1,0 +1,339 @@
+"""The `codesign` command line: solve, check, sparsity, simulate, plot, list.
+
+Exit codes: 0 success; 1 the solver did not converge or was interrupted (results are still
+written, marked so); 2 bad input (one line on stderr, nothing written). Anything else that goes
+wrong is a bug and shows its traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from .atomic import staged_folder
+from .errors import InputError, ProblemError
+from .report import run_folder as rf
+
+if TYPE_CHECKING:
+    from .io.loader import ProblemSpec
+    from .nlp import TranscribedNLP
+
+EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
+PROGRAM = "codesign"
+
+
+# ---- shared steps --------------------------------------------------------------------------
+def load_spec(path: str, overrides: Sequence[str] = ()) -> ProblemSpec:
+    """The problem file with its `--set` overrides (raises InputError)."""
+    from .io.loader import load_problem
+
+    return load_problem(path, list(overrides))
+
+
+def output_dir(spec: ProblemSpec, out: str | None, suffix: str = "") -> Path:
+    """--out, else the file's output directory, else runs/<problem name>; plus `suffix`."""
+    if out:
+        return Path(out)
+    return Path((spec.output_dir or f"runs/{spec.problem.name}") + suffix)
+
+
+def build_nlp(spec: ProblemSpec) -> TranscribedNLP:
+    from .nlp import TranscribedNLP
+
+    return TranscribedNLP(spec.problem, **spec.transcription)
+
+
+def solver_options(spec: ProblemSpec) -> dict[str, Any]:
+    """The file's solver options, with IPOPT printing its iterations (for the log and progress)."""
+    opts = dict(spec.solver_options)
+    if "print_level" not in opts and "ipopt.print_level" not in opts:
+        opts["print_level"] = 5
+    return opts
+
+
+def one_line(text: str) -> str:
+    return "; ".join(part.strip() for part in str(text).splitlines() if part.strip())
+
+
+def say(args: argparse.Namespace, text: str = "") -> None:
+    if not getattr(args, "quiet", False):
+        print(text)
+
+
+@contextmanager
+def interrupt_flag() -> Iterator[threading.Event]:
+    """Records Ctrl-C while still raising KeyboardInterrupt (CasADi stops IPOPT on it and
+    reports a status, so the flag is how the caller learns that the run was interrupted)."""
+    flag = threading.Event()
+
+    def handler(signum: int, frame: Any) -> None:
+        flag.set()
+        raise KeyboardInterrupt
+
+    try:
+        previous = signal.signal(signal.SIGINT, handler)
+    except ValueError:  # not the main thread: leave signals alone
+        yield flag
+        return
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+# ---- commands -----------------------------------------------------------------------------------
+def cmd_solve(args: argparse.Namespace) -> int:
+    from .report.progress import ProgressLine, capture_ipopt, iterates_from_stats
+    from .report.sparsity import nlp_counts
+    from .strategies import STRATEGIES, run_strategy
+
+    spec = load_spec(args.file, args.set)
+    strategy = args.strategy or spec.strategy
+    if strategy not in STRATEGIES:
+        raise InputError(f"unknown strategy {strategy!r}; choose one of "
+                         + ", ".join(sorted(STRATEGIES)), file=args.file, location="--strategy")
+    out = output_dir(spec, args.out)
+    progress = None if args.quiet else ProgressLine(sys.stderr)
+    with staged_folder(out, "solve") as tmp:
+        with interrupt_flag() as interrupted, \
+                capture_ipopt(tmp / rf.IPOPT_LOG, progress) as iterates:
+            if progress is not None:
+                progress.message(f"{spec.problem.name}: building the NLP and solving "
+                                 f"({strategy})")
+            result = run_strategy(strategy, spec.problem, spec.transcription,
+                                  solver_options(spec), **spec.strategy_options)
+        sol = result.solution
+        counts = nlp_counts(sol.nlp)
+        summary = rf.solve_summary(result, counts, interrupted.is_set(),
+                                   {"file": str(spec.path), "command": args.argv})
+        rf.write_json(tmp / rf.SUMMARY, summary)
+        rf.write_trajectories(tmp, rf.solution_trajectories(sol))
+        rf.write_convergence(tmp, list(iterates) or iterates_from_stats(sol.stats))
+        rf.write_config(tmp, spec.config, args.argv)
+        rf.write_plots(tmp)
+    print_solve_summary(args, summary, out)
+    return EXIT_OK if summary["success"] else EXIT_FAILED
+
+
+def print_solve_summary(args: argparse.Namespace, s: dict, out: Path) -> None:
+    verdict = "" if s["success"] else (" (interrupted)" if s["interrupted"]
+                                       else " (did not converge)")
+    say(args, f"{s['problem']}: {s['status']}{verdict} with {s['strategy']} in "
+              f"{s['iterations']} iterations (build {s['time_build_s']:.2f} s, solve "
+              f"{s['time_solve_s']:.2f} s)")
+    obj = s["objective"]
+    say(args, f"  objective  {obj:.10g}" if obj is not None else "  objective  (none)")
+    for name, v in s["design"].items():
+        say(args, f"  design     {name} = {v:.8g}")
+    n = s["nlp"]
+    say(args, f"  NLP        {n['n_variables']} variables, {n['n_constraints']} constraints, "
+              f"nnz Jacobian {n['nnz_jacobian']}, nnz Hessian {n['nnz_hessian']}")
+    if not s["success"]:
+        worst = s.get("worst_violations") or []
+        say(args, "  largest constraint violations:" if worst else "  no constraint violated")
+        for w in worst[:5]:
+            say(args, f"    {w['violation']:.3e}  {w['name']}")
+        at = s.get("designs_at_bounds") or []
+        if at:
+            say(args, "  design variables at their bounds:")
+        for d in at:
+            say(args, f"    {d['name']} = {d['value']:.6g} at its {d['bound']} bound")
+    say(args, f"  results    {out}")
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from .report.sparsity import nlp_counts
+
+    spec = load_spec(args.file, args.set)
+    nlp = build_nlp(spec)
+    c = nlp_counts(nlp)
+    p = spec.problem
+    print(f"{args.file}: {p.name} is valid")
+    print(f"  scheme       {nlp.transcription!r}")
+    print("  scenarios    " + ", ".join(f"{s.name} (N = {s.N})" for s in p.scenarios))
+    print(f"  symbols      {nlp.nx} states, {nlp.nu} controls, {nlp.nd} design variables, "
+          f"{nlp.np_} parameters, {nlp.nw} data inputs")
+    print(f"  variables    {c['n_variables']}")
+    print(f"  constraints  {c['n_constraints']}")
+    print(f"  nnz          Jacobian {c['nnz_jacobian']}, Hessian {c['nnz_hessian']} "
+          "(lower triangle)")
+    print(f"  build        {nlp.time_build_s:.2f} s")
+    return EXIT_OK
+
+
+def cmd_sparsity(args: argparse.Namespace) -> int:
+    from .report.sparsity import SparsityReport
+
+    spec = load_spec(args.file, args.set)
+    out = output_dir(spec, args.out, "-sparsity")
+    report = SparsityReport.from_nlp(build_nlp(spec))
+    with staged_folder(out, "sparsity") as tmp:
+        d = rf.write_sparsity(tmp, report)
+        rf.write_config(tmp, spec.config, args.argv)
+    j, h, st = d["jacobian"], d["hessian"], d["structure"]
+    print(f"{spec.problem.name}: {d['sizes']['n_variables']} variables, "
+          f"{d['sizes']['n_constraints']} constraints")
+    print(f"  Jacobian  nnz {j['nnz']}, density {j['density']:.3g}")
+    print(f"  Hessian   nnz {h['nnz']} ({h['nnz_lower']} lower), density {h['density']:.3g}")
+    rank = "full row rank" if st["full_row_rank"] else (
+        f"RANK DEFICIENT: {st['n_dependent_rows']} dependent rows, "
+        f"{st['n_empty_rows']} rows without a free variable")
+    print(f"  structural rank {st['structural_rank']} of {st['n_rows']}: {rank}")
+    if st["n_unused_variables"]:
+        print(f"  {st['n_unused_variables']} free variables are used nowhere")
+    print(f"  report    {out / 'sparsity.md'}")
+    return EXIT_OK
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from .simulation import simulate
+
+    spec = load_spec(args.file, args.set)
+    p = spec.problem
+    out = output_dir(spec, args.out, "-simulation")
+    sims = []
+    for sc in p.scenarios:
+        controls = {c.name: sc.guess[c.name] for c in p.controls if c.name in sc.guess}
+        try:
+            sims.append(simulate(p, sc, controls=controls))
+        except RuntimeError as e:  # the integrator gave up (stiff, blow-up): not a bug here
+            print(f"{args.file}: scenario {sc.name}: the simulation failed: "
+                  f"{one_line(e)[:300]}", file=sys.stderr)
+            return EXIT_FAILED
+    with staged_folder(out, "simulate") as tmp:
+        rf.write_json(tmp / rf.SUMMARY, rf.simulation_summary(
+            p, sims, {"file": str(spec.path), "command": args.argv}))
+        rf.write_trajectories(tmp, rf.simulation_trajectories(sims))
+        rf.write_config(tmp, spec.config, args.argv)
+        rf.write_plots(tmp)
+    for s in sims:
+        print(f"{p.name}: scenario {s.scenario}: cost {s.objective:.8g} over "
+              f"[{s.t[0]:g}, {s.t[-1]:g}] s")
+    print(f"  results  {out}")
+    return EXIT_OK
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    folder = Path(args.run_dir)
+    if not (folder / rf.SUMMARY).is_file():
+        raise InputError(f"not a run folder (no {rf.SUMMARY})", file=str(folder))
+    for path in rf.write_plots(folder):
+        print(path)
+    return EXIT_OK
+
+
+# ---- list --------------------------------------------------------------------------------------
+def problem_dirs() -> list[Path]:
+    """problems/ under the current directory and beside the installed package, each once."""
+    pkg = Path(__file__).resolve().parent
+    out: list[Path] = []
+    for d in (Path.cwd() / "problems", pkg / "problems", pkg.parent / "problems"):
+        if d.is_dir() and d.resolve() not in [o.resolve() for o in out]:
+            out.append(d)
+    return out
+
+
+def describe(path: Path) -> str:
+    """The first line of a problem file's description."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return "(unreadable)"
+    text = str(data.get("description") or "").strip() if isinstance(data, dict) else ""
+    return text.splitlines()[0] if text else "(no description)"
+
+
+def _shown(path: Path) -> str:
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    dirs = problem_dirs()
+    files = [f for d in dirs for f in sorted(d.rglob("*.yaml"))]
+    if not files:
+        where = ", ".join(str(d) for d in dirs) or "the current directory or the package"
+        print(f"no problem files found (looked for problems/ in {where})", file=sys.stderr)
+        return EXIT_OK
+    rows = [(_shown(f), describe(f)) for f in files]
+    width = max(len(r[0]) for r in rows)
+    for path, text in rows:
+        print(f"{path:<{width}}  {text}")
+    return EXIT_OK
+
+
+# ---- parser and entry point -------------------------------------------------------------------
+def _version() -> str:
+    v = rf.versions()
+    return (f"{PROGRAM} {v['codesign_ocp']} (casadi {v['casadi']}, numpy {v['numpy']}, "
+            f"python {v['python']})")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=PROGRAM, description="Optimal co-design of dynamic systems (CasADi + IPOPT).",
+        epilog="exit codes: 0 success, 1 not converged or interrupted, 2 bad input")
+    parser.add_argument("--version", action="version", version=_version())
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def with_file(name: str, help_: str, out: str | None = None) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=help_, description=help_)
+        p.add_argument("file", metavar="FILE", help="problem file (YAML)")
+        p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help="override a key of the file, e.g. scenarios.0.N=50 (repeatable)")
+        if out is not None:
+            p.add_argument("--out", metavar="DIR", help=out)
+        return p
+
+    p = with_file("solve", "solve a problem and write a run folder",
+                  "run folder (default: the file's output.dir, else runs/<problem name>)")
+    p.add_argument("--strategy", metavar="S", help="co-design strategy (default: the file's)")
+    p.add_argument("--quiet", action="store_true", help="no progress line and no summary")
+    p.set_defaults(func=cmd_solve)
+    with_file("check", "validate a problem file and print the NLP sizes").set_defaults(
+        func=cmd_check)
+    with_file("sparsity", "write the sparsity report of the NLP",
+              "report folder (default: <run folder>-sparsity)").set_defaults(func=cmd_sparsity)
+    with_file("simulate", "simulate each scenario with the initial design and inputs",
+              "output folder (default: <run folder>-simulation)").set_defaults(
+        func=cmd_simulate)
+    p = sub.add_parser("plot", help="(re)draw the plots of a run folder")
+    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.set_defaults(func=cmd_plot)
+    sub.add_parser("list", help="list the shipped problems").set_defaults(func=cmd_list)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:  # --help, --version, argument errors (code 2)
+        return EXIT_OK if e.code is None else e.code if isinstance(e.code, int) else EXIT_INPUT
+    args.argv = argv
+    try:
+        return args.func(args)
+    except InputError as e:
+        print(one_line(str(e)), file=sys.stderr)
+    except ProblemError as e:
+        print(one_line(f"{getattr(args, 'file', PROGRAM)}: {e}"), file=sys.stderr)
+    except KeyboardInterrupt:
+        print(f"{PROGRAM}: interrupted before there was a result; nothing written",
+              file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""What the command line writes and shows: run folders, sparsity reports, plots, live progress."""

@@ -1,0 +1,231 @@
+"""The run folder: the files a command writes (a contract other tools rely on) and reading them back.
+
+A solve folder holds `summary.json`, `trajectories.npz`, one `<scenario>.csv` per scenario,
+`ipopt.log`, `convergence.csv`, `config.resolved.yaml` and `plots/*.png`; a sparsity folder
+`sparsity.json`, `sparsity.md`, `jacobian.png` and `hessian.png`. Every file is written atomically;
+whole folders are staged by `codesign_ocp.atomic.staged_folder`.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import platform
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from importlib import metadata
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import yaml
+
+from ..atomic import staged_folder, write_bytes, write_text
+from . import plots
+from .progress import Iterate
+
+if TYPE_CHECKING:
+    from ..problem import Problem
+    from ..simulation import Simulation
+    from ..solution import Solution
+    from ..strategies import StrategyResult
+    from .sparsity import SparsityReport
+
+SUMMARY = "summary.json"
+TRAJECTORIES = "trajectories.npz"
+IPOPT_LOG = "ipopt.log"
+CONVERGENCE = "convergence.csv"
+CONFIG = "config.resolved.yaml"
+PLOTS = "plots"
+
+#: a trajectory: {"t": times, "states": {name: values}, "controls": {name: values at t}}
+Trajectories = dict[str, dict[str, Any]]
+
+
+def versions() -> dict[str, str]:
+    import casadi
+
+    try:
+        own = metadata.version("codesign_ocp")
+    except metadata.PackageNotFoundError:
+        own = "unknown"
+    return {"codesign_ocp": own, "casadi": casadi.__version__, "numpy": np.__version__,
+            "python": platform.python_version()}
+
+
+def jsonable(value: Any) -> Any:
+    """Plain JSON values: numpy scalars and arrays unpacked, NaN and infinities as null."""
+    if isinstance(value, Mapping):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if value is None or isinstance(value, str):
+        return value
+    return str(value)
+
+
+def write_json(path: Path, data: Mapping[str, Any]) -> None:
+    write_text(path, json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n")
+
+
+def read_json(path: Path) -> dict:
+    return json.loads(Path(path).read_text(encoding="utf-8"))
+
+
+def write_config(folder: Path, config: Mapping[str, Any], command: Sequence[str]) -> None:
+    """The resolved configuration, headed by the command line that used it."""
+    head = "# resolved by: codesign " + " ".join(command) + "\n"
+    write_text(folder / CONFIG, head + yaml.safe_dump(jsonable(config), sort_keys=False))
+
+
+# ---- trajectories -----------------------------------------------------------------------------
+def solution_trajectories(sol: Solution) -> Trajectories:
+    """Grid states and held controls of each scenario (the last control value is repeated at tf)."""
+    out: Trajectories = {}
+    for name, tr in sol.scenarios.items():
+        ctrl = {c: np.append(v, v[-1]) if len(v) else np.asarray(v) for c, v in tr.controls.items()}
+        out[name] = {"t": np.asarray(tr.t), "states": dict(tr.states), "controls": ctrl}
+    return out
+
+
+def simulation_trajectories(sims: Iterable[Simulation]) -> Trajectories:
+    return {s.scenario: {"t": np.asarray(s.t), "states": dict(s.states),
+                         "controls": dict(s.controls)} for s in sims}
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^\w.-]", "_", name)
+
+
+def write_trajectories(folder: Path, trajs: Trajectories) -> None:
+    """trajectories.npz (keys `<scenario>/t`, `<scenario>/<variable>`) and one CSV per scenario."""
+    arrays: dict[str, np.ndarray] = {"scenarios": np.array(list(trajs), dtype=str)}
+    for sc, tr in trajs.items():
+        arrays[f"{sc}/t"] = np.asarray(tr["t"], float)
+        arrays[f"{sc}/state_names"] = np.array(list(tr["states"]), dtype=str)
+        arrays[f"{sc}/control_names"] = np.array(list(tr["controls"]), dtype=str)
+        for n, v in {**tr["states"], **tr["controls"]}.items():
+            arrays[f"{sc}/{n}"] = np.asarray(v, float)
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        cols = {"time": tr["t"], **tr["states"], **tr["controls"]}
+        w.writerow(list(cols))
+        w.writerows(zip(*[[f"{x:.17g}" for x in np.asarray(v, float)] for v in cols.values()]))
+        write_text(folder / f"{_safe(sc)}.csv", buf.getvalue())
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    write_bytes(folder / TRAJECTORIES, buf.getvalue())
+
+
+def read_trajectories(folder: Path) -> Trajectories:
+    out: Trajectories = {}
+    with np.load(Path(folder) / TRAJECTORIES) as z:
+        for sc in z["scenarios"]:
+            out[str(sc)] = {
+                "t": z[f"{sc}/t"],
+                "states": {str(n): z[f"{sc}/{n}"] for n in z[f"{sc}/state_names"]},
+                "controls": {str(n): z[f"{sc}/{n}"] for n in z[f"{sc}/control_names"]},
+            }
+    return out
+
+
+# ---- convergence -----------------------------------------------------------------------------
+_CONV_FIELDS = ["solve", "iter", "objective", "inf_pr", "inf_du", "restoration"]
+
+
+def write_convergence(folder: Path, iterates: Sequence[Iterate]) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, _CONV_FIELDS, lineterminator="\n")
+    w.writeheader()
+    w.writerows(it.to_dict() for it in iterates)
+    write_text(folder / CONVERGENCE, buf.getvalue())
+
+
+def read_convergence(folder: Path) -> list[Iterate]:
+    path = Path(folder) / CONVERGENCE
+    if not path.is_file():
+        return []
+    with open(path, newline="", encoding="utf-8") as fh:
+        return [Iterate(int(r["solve"]), int(r["iter"]), float(r["objective"]),
+                        float(r["inf_pr"]), float(r["inf_du"]), r["restoration"] == "True")
+                for r in csv.DictReader(fh)]
+
+
+# ---- summary ----------------------------------------------------------------------------------
+def design_bounds(problem: Problem) -> dict[str, list[float | None]]:
+    return {v.name: [v.lb, v.ub] for v in problem.designs}  # infinite bounds become null
+
+
+def solve_summary(result: StrategyResult, nlp_counts: Mapping[str, int], interrupted: bool,
+                  extra: Mapping[str, Any] | None = None) -> dict:
+    """summary.json of a solve: the contract keys first, then the strategy's own details."""
+    d = result.to_dict()
+    success = bool(d["success"]) and not interrupted
+    head = {
+        "problem": d["problem"], "strategy": d["strategy"], "status": d["status"],
+        "success": success, "interrupted": bool(interrupted or d.get("interrupted")),
+        "objective": d["objective"], "objective_terms": d["objective_terms"],
+        "design": d["design"], "design_bounds": design_bounds(result.solution.nlp.problem),
+        "iterations": d["iterations"], "time_build_s": d["time_build_s"],
+        "time_solve_s": d["time_solve_s"], "time_total_s": d.get("time_s"),
+        "nlp": dict(nlp_counts), "versions": versions(),
+    }
+    if not success:
+        head["worst_violations"] = d.get("worst_violations") or \
+            result.solution.worst_violations(10)
+        head["designs_at_bounds"] = d["designs_at_bounds"]
+    rest = {k: v for k, v in d.items() if k not in head and k != "time_s"}
+    return {**head, **rest, **(extra or {})}
+
+
+def simulation_summary(problem: Problem, sims: Sequence[Simulation],
+                       extra: Mapping[str, Any] | None = None) -> dict:
+    weights = {s.name: s.weight for s in problem.scenarios}
+    return {
+        "problem": problem.name, "command": "simulate",
+        "objective": sum(weights[s.scenario] * s.objective for s in sims),
+        "objective_terms": {s.scenario: s.objective_terms for s in sims},
+        "design": sims[0].design if sims else {}, "design_bounds": design_bounds(problem),
+        "final_times": {s.scenario: float(s.t[-1]) for s in sims},
+        "versions": versions(), **(extra or {}),
+    }
+
+
+# ---- sparsity and plots ---------------------------------------------------------------------
+def write_sparsity(folder: Path, report: SparsityReport) -> dict:
+    """sparsity.json, sparsity.md, jacobian.png and hessian.png; returns the JSON content."""
+    d = report.to_dict()
+    write_json(folder / "sparsity.json", d)
+    write_text(folder / "sparsity.md", report.to_markdown(d))
+    plots.spy(folder / "jacobian.png", report.jacobian, report.constraints.blocks,
+              report.variables.blocks, "constraint Jacobian (rows: constraints)")
+    plots.spy(folder / "hessian.png", report.hessian, report.variables.blocks,
+              report.variables.blocks, "Lagrangian Hessian")
+    return d
+
+
+def write_plots(folder: Path) -> list[Path]:
+    """(Re)draw `plots/` of a run folder from its files: trajectories, design, convergence."""
+    folder = Path(folder)
+    summary = read_json(folder / SUMMARY)
+    made: list[str] = []
+    with staged_folder(folder / PLOTS, "plots") as tmp:
+        if (folder / TRAJECTORIES).is_file():
+            for sc, tr in read_trajectories(folder).items():
+                made.append(plots.trajectories(tmp / f"trajectories_{_safe(sc)}.png", sc,
+                                               tr).name)
+        if summary.get("design"):
+            made.append(plots.design(tmp / "design.png", summary["design"],
+                                     summary.get("design_bounds", {})).name)
+        iterates = read_convergence(folder)
+        if iterates:
+            made.append(plots.convergence(tmp / "convergence.png", iterates).name)
+    return [folder / PLOTS / name for name in made]
