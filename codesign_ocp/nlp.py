@@ -499,6 +499,18 @@ class TranscribedNLP:
             blocks.append(self.data_matrix(lay, given).ravel(order="F") if given else default)
         return np.concatenate(blocks) if blocks else np.zeros(0)
 
+    def control_indices(self) -> np.ndarray:
+        """Indices of every control-input variable in the NLP vector."""
+        idx = [np.arange(sl.start, sl.stop) for lay in self.layouts for sl in lay.U]
+        return np.concatenate(idx) if idx else np.zeros(0, int)
+
+    def design_index(self, name: str) -> int:
+        """Index of a design variable in the NLP vector."""
+        names = [v.name for v in self.designs]
+        if name not in names:
+            raise ProblemError(f"unknown design variable {name!r}")
+        return int(np.nonzero(self.design_perm == names.index(name))[0][0])
+
     def design_vector(self, w: np.ndarray) -> np.ndarray:
         """Physical design values in declaration order from a scaled NLP vector."""
         d = np.zeros(self.nd)

@@ -92,6 +92,7 @@ class Solver:
         parameters: Mapping[str, float] | None = None,
         design_bounds: Mapping[str, tuple[float, float]] | None = None,
         warm_start: Solution | None = None,
+        fix_controls: float | Solution | None = None,
     ) -> Solution:
         """Solve once.
 
@@ -100,6 +101,7 @@ class Solver:
         constraint rows that no longer depend on any free variable are dropped, so a constraint
         active at the fixed value cannot make the rest infeasible by round-off.
         warm_start: a previous Solution of this NLP: its point and multipliers seed IPOPT.
+        fix_controls: hold every control input at a constant, or at a Solution's values.
         """
         nlp = self.nlp
         lbw, ubw = nlp.lbw.copy(), nlp.ubw.copy()
@@ -115,8 +117,18 @@ class Solver:
                 raise ProblemError(f"fixed: unknown design variable {n!r}")
             s = nlp.d_scale[names.index(n)]
             lbw[pos[n]] = ubw[pos[n]] = float(v) / s
+        if fix_controls is not None:
+            idx = nlp.control_indices()
+            if isinstance(fix_controls, Solution):
+                vals = fix_controls.w[idx]
+            else:
+                vals = float(fix_controls) / nlp.w_scale[idx]
+                if np.any(vals < lbw[idx]) or np.any(vals > ubw[idx]):
+                    raise ProblemError(f"fix_controls: {fix_controls} is outside an input's bounds")
+            lbw[idx] = ubw[idx] = vals
         lbg, ubg = nlp.lbg.copy(), nlp.ubg.copy()
-        dropped = self._constant_rows(lbw, ubw) if fixed else np.zeros(0, int)
+        any_fixed = fixed or fix_controls is not None
+        dropped = self._constant_rows(lbw, ubw) if any_fixed else np.zeros(0, int)
         lbg[dropped], ubg[dropped] = -np.inf, np.inf
 
         if warm_start is not None:

@@ -90,3 +90,38 @@ def run_strategy(
     res = fn(problem, dict(transcription or {}), dict(solver_options or {}), **options)
     res.time_s = time.perf_counter() - t
     return res
+
+
+class CoDesignSetup:
+    """The full problem's NLP and solver, with its design variables split into plant and control.
+
+    Every strategy searches parts of this one NLP (fixing the rest), so that each stage's result
+    is a point of the full problem and its cost is the full problem's cost.
+    """
+
+    def __init__(
+        self,
+        problem: Problem,
+        transcription: Mapping[str, Any],
+        solver_options: Mapping[str, Any],
+        plant_group: str = "plant",
+    ) -> None:
+        from ..nlp import TranscribedNLP
+        from ..solver import Solver
+
+        opts = dict(solver_options)
+        expand = bool(opts.pop("expand", False))
+        self.problem = problem
+        self.nlp = TranscribedNLP(problem, **dict(transcription))
+        self.solver = Solver(self.nlp, opts, expand=expand)
+        self.plant = [v.name for v in problem.designs if v.group == plant_group]
+        self.control = [v.name for v in problem.designs if v.group != plant_group]
+        if not self.plant:
+            raise ProblemError(f"this strategy needs design variables in group {plant_group!r}")
+
+    def initial(self, names: list[str]) -> dict[str, float]:
+        return {n: self.problem.variables[n].init for n in names}
+
+    @staticmethod
+    def values(sol: Solution, names: list[str]) -> dict[str, float]:
+        return {n: sol.design[n] for n in names}

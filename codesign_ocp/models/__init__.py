@@ -1,0 +1,1 @@
+"""Model components: the physics of each system and its co-design problem."""

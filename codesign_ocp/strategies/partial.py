@@ -1,0 +1,111 @@
+"""Strategies that search one part of the design at a time (thesis 1.2–1.4).
+
+passive: plant only, control inputs held at a passive value (0) and control parameters at their
+initial values. sequential: passive, then control only for that plant. iterative: alternate
+plant-only and control-only solves of the same total cost until the cost stops falling.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..problem import Problem
+from ..solution import Solution
+from .base import CoDesignSetup, StrategyResult, register, stage_summary
+
+
+def _passive(setup: CoDesignSetup, passive_input: float, guess: Any) -> Solution:
+    return setup.solver.solve(
+        guess=guess,
+        fixed=setup.initial(setup.control),
+        fix_controls=passive_input if setup.nlp.nu else None,
+    )
+
+
+def _control_only(setup: CoDesignSetup, sol: Solution) -> Solution:
+    return setup.solver.solve(guess=sol.w, fixed=setup.values(sol, setup.plant))
+
+
+def _plant_only(setup: CoDesignSetup, sol: Solution) -> Solution:
+    return setup.solver.solve(
+        guess=sol.w,
+        fixed=setup.values(sol, setup.control),
+        fix_controls=sol if setup.nlp.nu else None,
+    )
+
+
+def _result(name: str, sol: Solution, stages: list[dict]) -> StrategyResult:
+    ok = all(s["success"] for s in stages)
+    return StrategyResult(
+        name, sol, ok, sol.status, sum(s["iterations"] for s in stages), 0.0, stages
+    )
+
+
+@register("passive")
+def passive(
+    problem: Problem,
+    transcription: dict,
+    solver_options: dict,
+    guess: Any = None,
+    passive_input: float = 0.0,
+    plant_group: str = "plant",
+    **_: Any,
+) -> StrategyResult:
+    setup = CoDesignSetup(problem, transcription, solver_options, plant_group)
+    sol = _passive(setup, passive_input, guess)
+    return _result("passive", sol, [stage_summary("plant (passive)", sol)])
+
+
+@register("sequential")
+def sequential(
+    problem: Problem,
+    transcription: dict,
+    solver_options: dict,
+    guess: Any = None,
+    passive_input: float = 0.0,
+    plant_group: str = "plant",
+    **_: Any,
+) -> StrategyResult:
+    setup = CoDesignSetup(problem, transcription, solver_options, plant_group)
+    s1 = _passive(setup, passive_input, guess)
+    s2 = _control_only(setup, s1)
+    return _result(
+        "sequential", s2, [stage_summary("plant (passive)", s1), stage_summary("control", s2)]
+    )
+
+
+@register("iterative")
+def iterative(
+    problem: Problem,
+    transcription: dict,
+    solver_options: dict,
+    guess: Any = None,
+    passive_input: float = 0.0,
+    plant_group: str = "plant",
+    max_cycles: int = 10,
+    rel_tol: float = 1e-4,
+    **_: Any,
+) -> StrategyResult:
+    """Cycle 1 is the sequential strategy; each later cycle re-optimizes the plant for the
+    current control, then the control for the new plant."""
+    setup = CoDesignSetup(problem, transcription, solver_options, plant_group)
+    sol = _passive(setup, passive_input, guess)
+    stages = [stage_summary("plant (passive)", sol)]
+    sol = _control_only(setup, sol)
+    stages.append(stage_summary("control, cycle 1", sol))
+    best = sol
+    for cycle in range(2, max_cycles + 1):
+        plant = _plant_only(setup, best)
+        stages.append(stage_summary(f"plant, cycle {cycle}", plant))
+        ctrl = _control_only(setup, plant if plant.success else best)
+        stages.append(stage_summary(f"control, cycle {cycle}", ctrl))
+        if not ctrl.success:
+            break
+        gain = best.objective - ctrl.objective
+        if gain >= 0:
+            best = ctrl
+        if gain <= rel_tol * abs(best.objective):
+            break
+    res = _result("iterative", best, stages)
+    res.success = best.success
+    return res
