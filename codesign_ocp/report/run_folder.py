@@ -1,4 +1,4 @@
-"""The run folder: the files a command writes (a contract other tools rely on) and reading them back.
+"""The run folder: the files a command writes (a contract other tools rely on), read back too.
 
 A solve folder holds `summary.json`, `trajectories.npz`, one `<scenario>.csv` per scenario,
 `ipopt.log`, `convergence.csv`, `config.resolved.yaml` and `plots/*.png`; a sparsity folder

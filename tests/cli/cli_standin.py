@@ -60,7 +60,7 @@ def _override(cfg: dict, text: str, file: str) -> None:
         raise InputError("expected KEY.PATH=VALUE", file=file, location=f"--set {text}")
     parts = key.split(".")
     node = cfg
-    for i, part in enumerate(parts[:-1]):
+    for part in parts[:-1]:
         if not isinstance(node.get(part), dict):
             raise InputError("unknown key", file=file, location=f"--set {key}")
         node = node[part]

@@ -6,10 +6,9 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+import cli_standin
 import pytest
 import yaml
-
-import cli_standin
 
 
 @pytest.fixture(autouse=True)
