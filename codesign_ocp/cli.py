@@ -182,9 +182,10 @@ def cmd_sparsity(args: argparse.Namespace) -> int:
     print(f"  Jacobian  nnz {j['nnz']}, density {j['density']:.3g}")
     print(f"  Hessian   nnz {h['nnz']} ({h['nnz_lower']} lower), density {h['density']:.3g}")
     rank = "full row rank" if st["full_row_rank"] else (
-        f"RANK DEFICIENT: {st['n_dependent_rows']} dependent rows, "
-        f"{st['n_empty_rows']} rows without a free variable")
-    print(f"  structural rank {st['structural_rank']} of {st['n_rows']}: {rank}")
+        f"RANK DEFICIENT: {st['n_dependent_rows']} dependent rows")
+    print(f"  structural rank {st['structural_rank']} of {st['n_rows']} equality rows: {rank}")
+    if st["n_empty_rows"]:
+        print(f"  {st['n_empty_rows']} rows without a free variable (constant)")
     if st["n_unused_variables"]:
         print(f"  {st['n_unused_variables']} free variables are used nowhere")
     print(f"  report    {out / 'sparsity.md'}")

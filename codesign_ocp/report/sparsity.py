@@ -2,9 +2,10 @@
 
 The patterns come from CasADi's sparsity propagation on the MX graph (no numeric evaluation):
 the Jacobian of g(w, p) and the Hessian of f + lam' g with respect to w. The structural-rank check
-runs a Dulmage-Mendelsohn decomposition (`Sparsity.btf`) of the Jacobian restricted to the free
-variables (those with lb < ub; IPOPT removes the others), and names the constraint rows that are
-structurally dependent or empty and the free variables that nothing uses.
+runs a Dulmage-Mendelsohn decomposition (`Sparsity.btf`) of the equality rows of the Jacobian
+restricted to the free variables (those with lb < ub; IPOPT removes the others), and names the
+constraint rows that are structurally dependent or constant and the free variables that nothing
+uses.
 """
 
 from __future__ import annotations
@@ -127,31 +128,36 @@ def block_table(p: Pattern, row_names: list[str], row_ids: np.ndarray, col_names
 
 
 # ---- structural rank -------------------------------------------------------------------------
-def structural_check(jac: Pattern, grad_cols: np.ndarray, free: np.ndarray) -> dict:
-    """Structural rank of the Jacobian over the free columns; dependent and empty rows.
+def structural_check(jac: Pattern, grad_cols: np.ndarray, free: np.ndarray,
+                     equality: np.ndarray) -> dict:
+    """Structural rank of the equality rows of the Jacobian over the free columns.
 
-    Returns indices: `dependent_rows` (the overdetermined part of the Dulmage-Mendelsohn
-    decomposition: more rows than the columns they share, so no full-rank matching exists),
-    `empty_rows` (no free variable at all), `unused_variables` (free, in no constraint and not
-    in the objective).
+    Inequality rows are left out of the rank: IPOPT gives each a slack, so they never make the
+    system singular. Returns indices: `dependent_rows` (equality rows in the overdetermined part
+    of the Dulmage-Mendelsohn decomposition: more rows than the columns they share, so no
+    full-rank matching exists), `empty_rows` (rows of either kind without a free variable),
+    `unused_variables` (free, in no constraint and not in the objective).
     """
     m, n = jac.shape
-    keep = free[jac.cols]
+    eq_rows = np.nonzero(equality)[0]
+    new_row = np.cumsum(equality) - 1
     new_col = np.cumsum(free) - 1
-    rows, cols = jac.rows[keep], new_col[jac.cols[keep]]
-    n_free = int(free.sum())
-    sp = ca.Sparsity.triplet(m, n_free, rows.tolist(), cols.tolist())
-    if m and n_free:
+    keep = free[jac.cols]
+    row_count = np.bincount(jac.rows[keep], minlength=m)
+    keep &= equality[jac.rows]
+    n_free, n_eq = int(free.sum()), int(eq_rows.size)
+    if n_eq and n_free:
+        sp = ca.Sparsity.triplet(n_eq, n_free, new_row[jac.rows[keep]].tolist(),
+                                 new_col[jac.cols[keep]].tolist())
         _, rowperm, _, _, _, crb, ccb = sp.btf()
-        dependent = np.sort(np.asarray(rowperm[crb[0]:crb[2]], dtype=np.int64))
+        dependent = np.sort(eq_rows[np.asarray(rowperm[crb[0]:crb[2]], dtype=np.int64)])
         rank = int(ccb[3])
     else:
-        dependent, rank = np.arange(m), 0
-    row_count = np.bincount(rows, minlength=m)
+        dependent, rank = eq_rows, 0
     used = np.zeros(n, bool)
     used[jac.cols] = True
     used[grad_cols] = True
-    return {"rank": rank, "n_free": n_free, "dependent_rows": dependent,
+    return {"rank": rank, "n_free": n_free, "n_equality": n_eq, "dependent_rows": dependent,
             "empty_rows": np.nonzero(row_count == 0)[0],
             "unused_variables": np.nonzero(free & ~used)[0]}
 
@@ -177,9 +183,10 @@ class SparsityReport:
         hess = Pattern.of(hessian_pattern(nlp))
         grad = Pattern.of(ca.jacobian_sparsity(nlp.f_obj, nlp.w))
         free = np.asarray(nlp.lbw < nlp.ubw)
-        n, m = jac.shape[1], jac.shape[0]
-        return cls(nlp.problem.name, jac, hess, nlp.variables, nlp.constraints,
-                   np.asarray(nlp.lbg == nlp.ubg), structural_check(jac, grad.cols, free),
+        equality = np.asarray(nlp.lbg == nlp.ubg)
+        m, n = jac.shape
+        return cls(nlp.problem.name, jac, hess, nlp.variables, nlp.constraints, equality,
+                   structural_check(jac, grad.cols, free, equality),
                    block_ids(nlp.variables, n), block_ids(nlp.constraints, m))
 
     @property
@@ -227,7 +234,8 @@ class SparsityReport:
                        "jacobian": block_table(jac, cn, ci, vn, vi),
                        "hessian": block_table(hess, vn, vi, vn, vi, lower_only=True)},
             "structure": {
-                "structural_rank": st["rank"], "n_rows": m, "full_row_rank": st["rank"] == m,
+                "structural_rank": st["rank"], "n_rows": st["n_equality"],
+                "full_row_rank": st["rank"] == st["n_equality"],
                 "n_dependent_rows": int(st["dependent_rows"].size),
                 "dependent_rows": self._named(self.constraints, st["dependent_rows"], eq=True),
                 "n_empty_rows": int(st["empty_rows"].size),
@@ -256,12 +264,14 @@ class SparsityReport:
             f"the diagonal), density {h['density']:.3g}; bandwidth {h['bandwidth']} (without "
             f"design and final-time variables: {h['bandwidth_trajectory']}).", "",
             "## Structural rank", "",
-            f"Structural rank {st['structural_rank']} of {st['n_rows']} constraint rows over the "
-            f"{s['n_free_variables']} free variables: "
-            + ("full row rank." if st["full_row_rank"] else "**rank deficient**."), "",
+            f"Structural rank {st['structural_rank']} of the {st['n_rows']} equality rows over "
+            f"the {s['n_free_variables']} free variables: "
+            + ("full row rank." if st["full_row_rank"] else "**rank deficient**.")
+            + " (Inequality rows get slack variables in IPOPT and cannot make it singular.)",
+            "",
         ]
         for key, title in (("dependent_rows", "Structurally dependent rows"),
-                           ("empty_rows", "Rows without a free variable"),
+                           ("empty_rows", "Rows without a free variable (constant rows)"),
                            ("unused_variables", "Free variables used nowhere")):
             count = st[f"n_{key}"]
             lines.append(f"- {title}: {count or 'none'}")

@@ -64,6 +64,15 @@ def test_structural_defects_are_named():
     assert st["dependent_rows"][0]["type"] == "equality"
 
 
+def test_inequalities_do_not_count_against_the_rank():
+    p = examples.bryson_denham(N=5)
+    p.path_constraint("x1_again", p.variables["x1"].sym, ub=1 / 9)  # more rows than unknowns
+    d = SparsityReport.from_nlp(TranscribedNLP(p, "radau", 3)).to_dict()
+    assert d["sizes"]["n_constraints"] > d["sizes"]["n_free_variables"]
+    assert d["structure"]["full_row_rank"]
+    assert d["structure"]["n_rows"] == d["sizes"]["n_equality"]
+
+
 def test_counts_match_the_report():
     nlp = TranscribedNLP(examples.cart_pole(N=5), "hermite_simpson")
     rep = SparsityReport.from_nlp(nlp)
