@@ -26,6 +26,8 @@ if TYPE_CHECKING:
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
 PROGRAM = "codesign"
+#: constraint violations below this are not listed in the terminal (summary.json has them all)
+SHOWN_VIOLATION = 1e-6
 
 
 # ---- shared steps --------------------------------------------------------------------------
@@ -123,10 +125,13 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def print_solve_summary(args: argparse.Namespace, s: dict, out: Path) -> None:
     verdict = "" if s["success"] else (" (interrupted)" if s["interrupted"]
-                                       else " (did not converge)")
+                                       else " (not successful)")
     say(args, f"{s['problem']}: {s['status']}{verdict} with {s['strategy']} in "
-              f"{s['iterations']} iterations (build {s['time_build_s']:.2f} s, solve "
-              f"{s['time_solve_s']:.2f} s)")
+              f"{s['iterations']} iterations (build {s['time_build_s']:.2f} s, total "
+              f"{s['time_total_s'] or 0.0:.2f} s)")
+    stages = s.get("stages") or []
+    if len(stages) > 1:
+        say(args, "  stages     " + ", ".join(f"{g['stage']}: {g['status']}" for g in stages))
     obj = s["objective"]
     say(args, f"  objective  {obj:.10g}" if obj is not None else "  objective  (none)")
     for name, v in s["design"].items():
@@ -135,15 +140,16 @@ def print_solve_summary(args: argparse.Namespace, s: dict, out: Path) -> None:
     say(args, f"  NLP        {n['n_variables']} variables, {n['n_constraints']} constraints, "
               f"nnz Jacobian {n['nnz_jacobian']}, nnz Hessian {n['nnz_hessian']}")
     if not s["success"]:
-        worst = s.get("worst_violations") or []
-        say(args, "  largest constraint violations:" if worst else "  no constraint violated")
+        worst = [w for w in s.get("worst_violations") or [] if w["violation"] > SHOWN_VIOLATION]
+        say(args, "  largest constraint violations:" if worst else
+            f"  no constraint is violated by more than {SHOWN_VIOLATION:g}")
         for w in worst[:5]:
             say(args, f"    {w['violation']:.3e}  {w['name']}")
-        at = s.get("designs_at_bounds") or []
-        if at:
-            say(args, "  design variables at their bounds:")
-        for d in at:
-            say(args, f"    {d['name']} = {d['value']:.6g} at its {d['bound']} bound")
+    at = s.get("designs_at_bounds") or []
+    if at:
+        say(args, "  design variables at their bounds:")
+    for d in at:
+        say(args, f"    {d['name']} = {d['value']:.6g} at its {d['bound']} bound")
     say(args, f"  results    {out}")
 
 

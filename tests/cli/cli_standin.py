@@ -6,6 +6,7 @@ A stand-in file names a Python reference problem of `codesign_ocp.examples` and 
     description: ...
     example: brachistochrone
     N: 20
+    design_bounds: {b: [0.1, 1.0]}     # optional: new bounds of design variables
     solver: {ipopt: {max_iter: 3000}, expand: true}
 
 `--set a.b=value` replaces an existing key (any key under solver.ipopt).
@@ -27,7 +28,7 @@ from codesign_ocp.errors import InputError
 from codesign_ocp.problem import Problem
 
 DEFAULTS = {
-    "name": None, "description": "", "example": None, "N": 20,
+    "name": None, "description": "", "example": None, "N": 20, "design_bounds": {},
     "transcription": {"scheme": "radau", "degree": 3},
     "solver": {"ipopt": {"tol": 1e-8, "max_iter": 3000}, "expand": True},
     "strategy": {"name": "simultaneous", "options": {}},
@@ -82,6 +83,9 @@ def load_problem(path: str | Path, overrides: Sequence[str] = ()) -> ProblemSpec
         raise InputError(f"unknown example {cfg['example']!r}", file=str(path), line=1,
                          location="example")
     problem = builder(N=int(cfg["N"]))
+    for n, (lb, ub) in cfg["design_bounds"].items():
+        v = problem.variables[n]
+        v.lb, v.ub, v.init = lb, ub, min(max(v.init, lb), ub)
     cfg["name"] = cfg["name"] or problem.name
     problem.name = cfg["name"]
     return ProblemSpec(path, cfg, problem, dict(cfg["transcription"]),

@@ -70,7 +70,16 @@ def test_quiet_off_names_violations_in_the_terminal(problem_file, capsys):
     f = problem_file("actuator_sizing", N=10)
     assert main(["solve", str(f), "--set", "solver.ipopt.max_iter=2"]) == 1
     out = capsys.readouterr().out
-    assert "did not converge" in out and "defect of state" in out
+    assert "not successful" in out and "defect of state" in out
+
+
+def test_designs_at_bounds_are_reported(problem_file, workdir, capsys):
+    f = problem_file("actuator_sizing", design_bounds={"b": [0.1, 1.0]})  # b* = 1.41 is outside
+    assert main(["solve", str(f)]) == 0
+    s = summary(workdir / "runs" / "actuator_sizing")
+    assert s["design_bounds"] == {"b": [0.1, 1.0]}
+    assert [(d["name"], d["bound"]) for d in s["designs_at_bounds"]] == [("b", "upper")]
+    assert "b = 1 at its upper bound" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("args", [
