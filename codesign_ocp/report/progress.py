@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import re
+import shutil
 import sys
 import threading
 import time
@@ -95,6 +96,7 @@ class ProgressLine:
 
     def _emit(self, text: str) -> None:
         if self.tty:
+            text = text[: shutil.get_terminal_size().columns - 1]  # wrapped lines cannot redraw
             self.stream.write("\r" + text + " " * max(self._width - len(text), 0))
             self._width = len(text)
         else:
