@@ -1,8 +1,8 @@
 """The `codesign` command line: solve, check, sparsity, simulate, plot, list.
 
 Exit codes: 0 success; 1 the solver did not converge or was interrupted (results are still
-written, marked so); 2 bad input (one line on stderr, nothing written). Anything else that goes
-wrong is a bug and shows its traceback.
+written, marked so); 2 bad input (one line on stderr, nothing written); 3 an internal error (a
+bug: its traceback is printed).
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ import argparse
 import signal
 import sys
 import threading
+import traceback
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -24,7 +25,7 @@ if TYPE_CHECKING:
     from .io.loader import ProblemSpec
     from .nlp import TranscribedNLP
 
-EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_BUG = 0, 1, 2, 3
 PROGRAM = "codesign"
 #: constraint violations below this are not listed in the terminal (summary.json has them all)
 SHOWN_VIOLATION = 1e-6
@@ -289,7 +290,8 @@ def _version() -> str:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=PROGRAM, description="Optimal co-design of dynamic systems (CasADi + IPOPT).",
-        epilog="exit codes: 0 success, 1 not converged or interrupted, 2 bad input")
+        epilog="exit codes: 0 success, 1 not converged or interrupted, 2 bad input, "
+               "3 internal error")
     parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -339,6 +341,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROGRAM}: interrupted before there was a result; nothing written",
               file=sys.stderr)
         return EXIT_FAILED
+    except Exception:  # a bug: show where, and do not pass for "did not converge"
+        traceback.print_exc()
+        print(f"{PROGRAM}: internal error (a bug; please report it with the traceback above)",
+              file=sys.stderr)
+        return EXIT_BUG
     return EXIT_INPUT
 
 

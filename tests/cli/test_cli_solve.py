@@ -164,3 +164,15 @@ def test_ctrl_c_before_a_result_writes_nothing(problem_file, workdir, monkeypatc
     assert main(["solve", str(f), "--strategy", "interrupted", "--quiet"]) == 1
     assert not (workdir / "runs").exists() and temp_leftovers(workdir) == []
     assert "interrupted" in capsys.readouterr().err
+
+
+def test_a_bug_shows_its_traceback_and_exits_3(problem_file, workdir, monkeypatch, capsys):
+    def broken(*args, **kw):
+        raise ZeroDivisionError("oops")
+
+    monkeypatch.setitem(STRATEGIES, "broken", broken)
+    f = problem_file("actuator_sizing")
+    assert main(["solve", str(f), "--strategy", "broken", "--quiet"]) == 3
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "ZeroDivisionError: oops" in err
+    assert not (workdir / "runs").exists()
