@@ -87,7 +87,7 @@ def interrupt_flag() -> Iterator[threading.Event]:
     try:
         yield flag
     finally:
-        signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
 
 
 # ---- commands -----------------------------------------------------------------------------------
