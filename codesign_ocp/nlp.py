@@ -113,7 +113,8 @@ class TranscribedNLP:
     def _build_functions(self) -> None:
         pb = self.problem
         x, u, d = pb.syms("state"), pb.syms("control"), pb.syms("design")
-        p, w, t = pb.syms("parameter"), pb.syms("data"), pb.t
+        p, w, t = pb.parameter_syms(), pb.syms("data"), pb.t
+        self.derived = pb.derived_function()
         args, names = [x, u, d, p, w, t], ["x", "u", "d", "p", "w", "t"]
         self.f = ca.Function("f", args, [pb.rhs()], names, ["xdot"])
         self.lagrange_terms = [c for c in pb.costs if c.kind == "lagrange"]
@@ -127,6 +128,7 @@ class TranscribedNLP:
         self.interval = self.transcription.interval_function(self.f, self.L)
         x0, xf = pb.boundary_syms()
         self._end_args = [x0, xf, d, p, pb.final_time]
+        self._model_args = args
 
     def _applies(self, item, scenario: Scenario) -> bool:
         return item.scenarios is None or scenario.name in item.scenarios
@@ -174,6 +176,7 @@ class TranscribedNLP:
         for si, sc in enumerate(pb.scenarios):
             N = sc.N
             Ps = P[self.np_ * (1 + si) : self.np_ * (2 + si)]
+            Ps = ca.vertcat(Ps, self.derived(Dphys, Ps))  # derived quantities: once, not per node
             n_dt = data_times[si].size
             data_sl = slice(int(offsets[1 + si]), int(offsets[2 + si]))
             W_all = ca.reshape(P[data_sl], self.nw, n_dt) if self.nw else ca.MX(0, n_dt)
@@ -351,8 +354,9 @@ class TranscribedNLP:
         if dcon:
             e = ca.vertcat(*[c.expr for c in dcon])
             sc_d = np.concatenate([c.scale for c in dcon])
-            fd = ca.Function("design_constraints", [pb.syms("design"), pb.syms("parameter")], [e])
-            g_parts.append(fd(Dphys, P[: self.np_]) / ca.DM(sc_d))
+            fd = ca.Function("design_constraints", [pb.syms("design"), pb.parameter_syms()], [e])
+            P0 = P[: self.np_]
+            g_parts.append(fd(Dphys, ca.vertcat(P0, self.derived(Dphys, P0))) / ca.DM(sc_d))
             gsc.append(sc_d)
             lbg.append(np.concatenate([c.lb for c in dcon]) / sc_d)
             ubg.append(np.concatenate([c.ub for c in dcon]) / sc_d)
@@ -431,14 +435,7 @@ class TranscribedNLP:
         self, W_path, sc, path, G, g_parts, lbg, ubg, gsc, Xp, Xcp, U, Dphys, Ps, T, cum, frac, grid
     ) -> None:
         pb, tr, N = self.problem, self.transcription, sc.N
-        args = [
-            pb.syms("state"),
-            pb.syms("control"),
-            pb.syms("design"),
-            pb.syms("parameter"),
-            pb.syms("data"),
-            pb.t,
-        ]
+        args = self._model_args
         e = ca.vertcat(*[c.expr for c in path])
         scale = np.concatenate([c.scale for c in path])
         fp = ca.Function("path", args, [e / ca.DM(scale)])
@@ -498,6 +495,10 @@ class TranscribedNLP:
             given = (data or {}).get(lay.scenario.name)
             blocks.append(self.data_matrix(lay, given).ravel(order="F") if given else default)
         return np.concatenate(blocks) if blocks else np.zeros(0)
+
+    def model_parameters(self, design: np.ndarray, params: np.ndarray) -> np.ndarray:
+        """The `p` argument of the model Functions: parameters, then derived quantities."""
+        return np.concatenate([params, np.array(self.derived(design, params)).ravel()])
 
     def control_indices(self) -> np.ndarray:
         """Indices of every control-input variable in the NLP vector."""

@@ -135,6 +135,7 @@ class Problem:
         self.final_time = ca.SX.sym("tf")
         self.variables: dict[str, Variable] = {}
         self._rhs: dict[str, ca.SX] = {}
+        self._derived: dict[str, ca.SX] = {}
         self._x0: dict[str, ca.SX] = {}
         self._xf: dict[str, ca.SX] = {}
         self.costs: list[CostTerm] = []
@@ -220,6 +221,14 @@ class Problem:
     def parameter(self, name: str, value: float, unit: str = "") -> ca.SX:
         """A fixed parameter (an NLP parameter: changing it needs no rebuild)."""
         return self._declare("parameter", name, init=value, unit=unit)
+
+    def derived(self, name: str, expr: Any, unit: str = "") -> ca.SX:
+        """A quantity computed from design variables and parameters only (a spring rate from the
+        wire and coil sizes, say). It is evaluated once per NLP, not at every grid point."""
+        e = self._scalar_expr(f"derived {name!r}", expr)
+        sym = self._declare("derived", name, unit=unit)
+        self._derived[name] = e
+        return sym
 
     def data(self, name: str, unit: str = "") -> ca.SX:
         """A time-series input whose values each scenario gives; sampled on the grid."""
@@ -405,6 +414,24 @@ class Problem:
             ca.vertcat(*[v.sym for v in self.of_kind(kind)]) if self.of_kind(kind) else ca.SX(0, 1)
         )
 
+    def parameter_syms(self) -> ca.SX:
+        """Parameters, then derived quantities: the `p` argument of every model Function."""
+        return ca.vertcat(self.syms("parameter"), self.syms("derived"))
+
+    def derived_function(self) -> ca.Function:
+        """Function(design, parameters) -> derived quantities, in declaration order."""
+        d, p = self.syms("design"), self.syms("parameter")
+        vals: list[ca.SX] = []
+        done: list[ca.SX] = []
+        for v in self.of_kind("derived"):
+            e = self._derived[v.name]
+            if done:
+                e = ca.substitute([e], done, vals)[0]
+            vals.append(e)
+            done.append(v.sym)
+        out = ca.vertcat(*vals) if vals else ca.SX(0, 1)
+        return ca.Function("derived", [d, p], [out], ["d", "p"], ["derived"])
+
     def boundary_syms(self) -> tuple[ca.SX, ca.SX]:
         """Vectors of initial and final state symbols, one per state, in state order."""
         x0 = ca.vertcat(*[self.initial(v.name) for v in self.states])
@@ -445,6 +472,10 @@ class Problem:
             )
         for n, e in self._rhs.items():
             self._check_free(f"dynamics of {n!r}", e, allowed["path"])
+        earlier = {v.name for v in self.designs} | {v.name for v in self.parameters}
+        for v in self.of_kind("derived"):
+            self._check_free(f"derived {v.name!r}", self._derived[v.name], earlier)
+            earlier.add(v.name)
         if not self.costs:
             raise ProblemError(f"problem {self.name!r}: no cost term")
         for s in self.scenarios:
@@ -453,18 +484,18 @@ class Problem:
     def _allowed_symbols(self) -> dict[str, set[str]]:
         by_kind = {
             k: {v.name for v in self.of_kind(k)}
-            for k in ("state", "control", "design", "parameter", "data")
+            for k in ("state", "control", "design", "parameter", "data", "derived")
         }
-        inner = by_kind["state"] | by_kind["control"] | by_kind["design"] | by_kind["parameter"]
-        inner |= by_kind["data"] | {"t"}
+        static = by_kind["design"] | by_kind["parameter"] | by_kind["derived"]
+        inner = by_kind["state"] | by_kind["control"] | static | by_kind["data"] | {"t"}
         ends = {s.name() for s in self._x0.values()} | {s.name() for s in self._xf.values()}
-        ends |= by_kind["design"] | by_kind["parameter"] | {"tf"}
+        ends |= static | {"tf"}
         return {
             "path": inner,
             "lagrange": inner,
             "boundary": ends,
             "mayer": ends,
-            "design": by_kind["design"] | by_kind["parameter"],
+            "design": static,
         }
 
     @staticmethod

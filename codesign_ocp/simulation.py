@@ -102,7 +102,7 @@ def simulate(
     tg = tg[(tg >= sc.t0) & (tg <= tf + 1e-12)]
 
     x, u, t = problem.syms("state"), problem.syms("control"), problem.t
-    d, p, w = problem.syms("design"), problem.syms("parameter"), problem.syms("data")
+    d, p, w = problem.syms("design"), problem.parameter_syms(), problem.syms("data")
     rhs = problem.rhs()
     lag = [
         c
@@ -169,7 +169,9 @@ def simulate(
             U[j] = arr[k]
         else:
             U[j] = evaluate_source(spec, grid[k], f"simulate: control {c.name!r}")
-    pnum = np.concatenate([[dvals[v.name] for v in des], [pvals[v.name] for v in prm]])
+    dnum = np.array([dvals[v.name] for v in des], float)
+    pnum = np.array([pvals[v.name] for v in prm], float)
+    pnum = np.concatenate([dnum, pnum, np.array(problem.derived_function()(dnum, pnum)).ravel()])
     X = np.zeros((x.numel(), tg.size))
     X[:, 0] = x_init
     Q = np.zeros((L.numel(), tg.size))

@@ -106,7 +106,7 @@ class Solution:
         k = np.clip(np.searchsorted(grid, t, side="right") - 1, 0, len(grid) - 2)
         out = np.zeros((nlp.nx, t.size))
         d = self.design_array()
-        pvec = self._scenario_params(scenario)
+        pvec = self.nlp.model_parameters(d, self._scenario_params(scenario))
         lay = self._layout(scenario)
         data = nlp.sample_data(lay.scenario, grid) if nlp.nw else np.zeros((0, grid.size))
         for kk in np.unique(k):

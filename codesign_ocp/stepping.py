@@ -72,7 +72,7 @@ def scheme_guess(
             xinit[[s.name for s in nlp.states].index(n)] = float(v)
         W = nlp.data_matrix(lay)
         nt = len(nlp.transcription.data_taus)
-        ps = pvec[nlp.np_ * (1 + lay.index) : nlp.np_ * (2 + lay.index)]
+        ps = nlp.model_parameters(dvec, pvec[nlp.np_ * (1 + lay.index) : nlp.np_ * (2 + lay.index)])
         X = np.zeros((nlp.nx, lay.N + 1))
         Xc = np.zeros((nlp.nx, nlp.transcription.n_interior, lay.N))
         X[:, 0] = xinit

@@ -70,12 +70,17 @@ def build_problem(cfg: SuspensionConfig | None = None, name: str = "suspension")
     )
     z0dot = p.data("z0dot", unit="m/s")
     d = q.derived(xp, c)
-    ks, cs = d["ks"], d["cs"]
+    ks, cs = p.derived("ks", d["ks"], unit="N/m"), p.derived("cs", d["cs"], unit="N s/m")
     p.set_dynamics(dict(zip(STATE_NAMES, ca.vertsplit(q.dynamics(xi, u, z0dot, ks, cs, c)))))
     p.lagrange("ride", q.integrand(xi, u, z0dot, ks, cs, c))
     for gname, g in q.plant_constraints(xp, c).items():
         p.design_constraint(gname, g, ub=0.0, scale=1.0)
-    bounds = q.state_constraint_bounds(xp, c)
+    bounds = {
+        n: p.derived(n, b)
+        for n, b in q.state_constraint_bounds(xp, c).items()
+        if not isinstance(b, float)
+    }
+    bounds["damper_velocity"] = c.vmax
     kinds = {r.kind for r in cfg.roads}
     for kind, names in XI3_LIMITS.items():
         roads = [r.name for r in cfg.roads if r.kind == kind]

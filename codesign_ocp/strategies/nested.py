@@ -62,15 +62,15 @@ def plant_only_constraints(setup: CoDesignSetup) -> list[dict]:
     pvals = {v.name: v.init for v in pb.parameters}
     rows, lo, hi = [], [], []
     for c in pb.constraints:
-        if c.kind != "design" or (others.numel() and ca.depends_on(c.expr, others)):
+        if c.kind != "design":
             continue
-        e = (
-            ca.substitute(
-                c.expr, pb.syms("parameter"), ca.DM([pvals[v.name] for v in pb.parameters])
-            )
-            if pvals
-            else c.expr
+        pnum = ca.DM([pvals[v.name] for v in pb.parameters])
+        e = ca.substitute(
+            c.expr, pb.syms("derived"), pb.derived_function()(pb.syms("design"), pnum)
         )
+        e = ca.substitute(e, pb.syms("parameter"), pnum) if pvals else e
+        if others.numel() and ca.depends_on(e, others):
+            continue
         for k in range(c.size):
             if np.isfinite(c.ub[k]):
                 rows.append((c.ub[k] - e[k]) / c.scale[k])
