@@ -113,3 +113,10 @@ def _swap_into_place(tmp: Path, target: Path) -> None:
         os.rename(old, target)
         raise
     shutil.rmtree(old, ignore_errors=True)
+
+
+def write_json(path: str | Path, obj: object) -> None:
+    """Write `obj` as indented JSON, atomically."""
+    import json
+
+    write_text(path, json.dumps(obj, indent=2, default=float) + "\n")
