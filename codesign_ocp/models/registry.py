@@ -4,7 +4,8 @@ A component is a builder `builder(config: dict, spec_path: Path) -> Problem` tha
 validated, resolved file contents (its `parameters`, `model.options`, `scenarios`, ...) and
 returns a Problem; the loader then adds what else the file declares. Components register
 themselves with `register`; a name not yet registered is looked up by importing
-`codesign_ocp.models.<name>` (or `codesign_ocp.models.<name>.component`), which may register it.
+`codesign_ocp.models.<name>` (or `codesign_ocp.models.<name>.component`), which may register it;
+the built-in components whose module is not named after them are listed in `BUILTIN_MODULES`.
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ class Component:
 
 
 _COMPONENTS: dict[str, Component] = {}
+#: built-in components whose builder lives beside their physics module, not in it
+BUILTIN_MODULES: dict[str, str] = {"suspension": f"{__package__}.suspension_problem"}
 
 
 def register(
@@ -57,7 +60,10 @@ def unregister(name: str) -> None:
 
 
 def _try_import(name: str) -> None:
-    for module in (f"{__package__}.{name}", f"{__package__}.{name}.component"):
+    candidates = [f"{__package__}.{name}", f"{__package__}.{name}.component"]
+    if name in BUILTIN_MODULES:
+        candidates.insert(0, BUILTIN_MODULES[name])
+    for module in candidates:
         try:
             importlib.import_module(module)
         except ModuleNotFoundError as e:
