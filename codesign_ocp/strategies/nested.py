@@ -10,6 +10,7 @@ an inner problem that fails adds a penalty on its constraint violation.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
@@ -60,7 +61,7 @@ def plant_only_constraints(setup: CoDesignSetup) -> list[dict]:
     xp = ca.vertcat(*[dsyms[n] for n in setup.plant])
     others = ca.vertcat(*[dsyms[n] for n in setup.control]) if setup.control else ca.SX(0, 1)
     pvals = {v.name: v.init for v in pb.parameters}
-    rows, lo, hi = [], [], []
+    rows = []
     for c in pb.constraints:
         if c.kind != "design":
             continue
@@ -89,6 +90,50 @@ def plant_only_constraints(setup: CoDesignSetup) -> list[dict]:
     ]
 
 
+@dataclass
+class OuterBox:
+    """The outer search space: plant values scaled to [0, 1] by their bounds (or by 1)."""
+
+    lo: np.ndarray
+    span: np.ndarray
+
+    def to_z(self, x: np.ndarray) -> np.ndarray:
+        return (x - self.lo) / self.span
+
+    def from_z(self, z: np.ndarray) -> np.ndarray:
+        return self.lo + self.span * z
+
+    def wrap(self, fun, z: np.ndarray) -> tuple[float, np.ndarray]:
+        """fun(x) -> (J, dJ/dx) seen from z."""
+        J, g = fun(self.from_z(z))
+        return J, g * self.span
+
+    @property
+    def bounds(self) -> list[tuple[float | None, float | None]]:
+        hi = self.to_z(self.lo + self.span)
+        return [(0.0, float(h)) if np.isfinite(h) else (0.0, None) for h in hi]
+
+    def constraints(self, cons: list[dict]) -> list[dict]:
+        return [
+            {
+                "type": c["type"],
+                "fun": (lambda z, c=c: c["fun"](self.from_z(z))),
+                "jac": (lambda z, c=c: c["jac"](self.from_z(z)) * self.span[None, :]),
+            }
+            for c in cons
+        ]
+
+
+def outer_box(problem: Problem, plant: list[str]) -> OuterBox:
+    lo = np.array([problem.variables[n].lb for n in plant], float)
+    hi = np.array([problem.variables[n].ub for n in plant], float)
+    x0 = np.array([problem.variables[n].init for n in plant], float)
+    fin = np.isfinite(lo) & np.isfinite(hi)
+    span = np.where(fin, hi - lo, np.maximum(np.abs(x0), 1.0))
+    lo = np.where(np.isfinite(lo), lo, x0 - span / 2)
+    return OuterBox(lo, span)
+
+
 @register("nested")
 def nested(
     problem: Problem,
@@ -112,44 +157,19 @@ def nested(
         first = setup.solver.solve(guess=guess, fixed=setup.initial(setup.plant))
         stages.append(stage_summary("inner at the initial plant", first))
     inner = InnerProblem(setup, first, penalty)
-    lo = np.array([problem.variables[n].lb for n in setup.plant])
-    hi = np.array([problem.variables[n].ub for n in setup.plant])
+    box = outer_box(problem, setup.plant)
     x0 = np.array([first.design[n] for n in setup.plant])
-    span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
-
-    def fun(z):  # the outer search in plant values scaled to O(1)
-        J, g = inner(lo + span * z if np.all(np.isfinite(lo)) else z * span)
-        return J, g * span
-
-    to_z = (lambda x: (x - lo) / span) if np.all(np.isfinite(lo)) else (lambda x: x / span)
-    from_z = (lambda z: lo + span * z) if np.all(np.isfinite(lo)) else (lambda z: z * span)
-    cons = [
-        {
-            "type": c["type"],
-            "fun": (lambda z, c=c: c["fun"](from_z(z))),
-            "jac": (lambda z, c=c: c["jac"](from_z(z)) * span[None, :]),
-        }
-        for c in plant_only_constraints(setup)
-    ]
-    bounds = [
-        (
-            to_z(np.array([a]))[0] if np.isfinite(a) else None,
-            to_z(np.array([b]))[0] if np.isfinite(b) else None,
-        )
-        for a, b in zip(lo, hi)
-    ]
-    bounds = [(None if a is None else a, None if b is None else b) for a, b in bounds]
     res = minimize(
-        fun,
-        to_z(x0),
+        lambda z: box.wrap(inner, z),
+        box.to_z(x0),
         jac=True,
         method="SLSQP",
-        bounds=bounds,
-        constraints=cons,
+        bounds=box.bounds,
+        constraints=box.constraints(plant_only_constraints(setup)),
         options={"maxiter": max_outer, "ftol": outer_tol},
     )
     final = setup.solver.solve(
-        guess=inner.last.w, fixed=dict(zip(setup.plant, map(float, from_z(res.x))))
+        guess=inner.last.w, fixed=dict(zip(setup.plant, map(float, box.from_z(res.x))))
     )
     if not final.success and inner.best is not None:
         final = inner.best

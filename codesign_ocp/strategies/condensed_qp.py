@@ -1,0 +1,210 @@
+"""The inner control problem of a fixed plant, condensed into a dense QP (thesis 2.17–2.39).
+
+For a fixed plant the inner problem is assumed linear-quadratic in the remaining variables
+(states, inputs, control parameters): linear dynamics, quadratic cost, linear constraints, as for
+an LTI plant with a quadratic cost. Its quadratic model is read off the full NLP at any point
+(exact when the assumption holds). The equality constraints (defects) give the states as an
+affine function of the inputs (condensing), leaving a QP in the inputs alone. Its inequality
+constraints are softened with one slack alpha >= 0 weighted by gamma, and the QP is solved through
+CasADi's `conic` interface. The multipliers are mapped back to the full NLP, so that the
+derivative of the inner optimum with respect to the plant follows from the envelope theorem.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..errors import ProblemError
+from ..nlp import TranscribedNLP
+
+
+def _sparse(m: ca.DM) -> sp.csc_matrix:
+    r, c = m.sparsity().get_triplet()
+    return sp.csc_matrix((np.array(m.nonzeros()), (r, c)), shape=m.shape)
+
+
+@dataclass
+class QPResult:
+    w: np.ndarray  # the full NLP point (scaled)
+    objective: float  # the NLP objective at w (no slack term)
+    alpha: float  # the slack: 0 when every constraint holds
+    lam_g: np.ndarray  # multipliers of the NLP constraints
+    status: str
+    success: bool
+
+
+class CondensedQP:
+    """Condense and solve the inner QP of `nlp` for a fixed set of variables.
+
+    fixed_idx: NLP indices held fixed (the plant, plus anything fixed by bounds); state_idx:
+    the indices eliminated by the equality rows (states); the rest are the QP's unknowns.
+    """
+
+    def __init__(
+        self,
+        nlp: TranscribedNLP,
+        plant_idx: np.ndarray,
+        gamma: float = 1000.0,
+        qp_solver: str = "qpoases",
+        qp_options: dict | None = None,
+    ) -> None:
+        self.nlp, self.gamma = nlp, gamma
+        self.plant_idx = np.asarray(plant_idx, int)
+        w, P = nlp.w, nlp.P
+        self._fg = ca.Function("inner_fg", [w, P], [nlp.f_obj, nlp.g])
+        self._jac = ca.Function("inner_jac", [w, P], [ca.jacobian(nlp.g, w)])
+        grad, hess = ca.gradient(nlp.f_obj, w), ca.hessian(nlp.f_obj, w)[0]
+        self._grad = ca.Function("inner_grad", [w, P], [grad])
+        self._hess = ca.Function("inner_hess", [w, P], [hess])
+        # eliminated by the defects: every state after the first grid point, and interior states
+        blocks = [np.arange(lay.X.start + nlp.nx, lay.X.stop) for lay in nlp.layouts]
+        blocks += [np.arange(lay.Xc.start, lay.Xc.stop) for lay in nlp.layouts]
+        self.state_all = np.concatenate(blocks) if blocks else np.zeros(0, int)
+        self.qp_solver = qp_solver
+        self.qp_options = {"printLevel": "none"} if qp_solver == "qpoases" else {}
+        self.qp_options.update(qp_options or {})
+        self._qp_cache: dict = {}
+
+    # -------------------------------------------------------------------------------------
+    def solve(
+        self,
+        w0: np.ndarray,
+        p: np.ndarray,
+        lbw: np.ndarray,
+        ubw: np.ndarray,
+        lbg: np.ndarray,
+        ubg: np.ndarray,
+    ) -> QPResult:
+        """Solve the inner QP around w0 (any point with the plant at its fixed values)."""
+        free = lbw < ubw
+        free[self.plant_idx] = False
+        s_idx = self.state_all  # states fixed by bounds (final values) become hard rows
+        v_mask = free.copy()
+        v_mask[s_idx] = False
+        v_idx = np.nonzero(v_mask)[0]
+        f0, g0 = (np.array(a).ravel() for a in self._fg(w0, p))
+        J = _sparse(self._jac(w0, p)).tocsr()
+        H = _sparse(self._hess(w0, p)).tocsc()
+        grad = np.array(self._grad(w0, p)).ravel()
+        eq = np.nonzero((lbg == ubg) & np.isfinite(lbg))[0]
+        ineq = np.nonzero(
+            ~((lbg == ubg) & np.isfinite(lbg)) & (np.isfinite(lbg) | np.isfinite(ubg))
+        )[0]
+        # only rows that depend on a free variable
+        Jfree = J[:, np.nonzero(free)[0]]
+        live = np.diff(Jfree.tocsr().indptr) > 0
+        eq, ineq = eq[live[eq]], ineq[live[ineq]]
+        JEs = J[eq][:, s_idx].tocsc()
+        if JEs.shape[0] != JEs.shape[1]:
+            raise ProblemError(
+                f"nested_qp: {JEs.shape[0]} equality rows cannot determine {JEs.shape[1]} states "
+                "from the inputs (condensing needs as many defects as free states)"
+            )
+        lu = spla.splu(JEs)
+        JEv = J[eq][:, v_idx].toarray()
+        # dz_s = S dv + t0  with  S = -JEs^-1 JEv,  t0 = -JEs^-1 (g_E0 - b_E)
+        S = -lu.solve(JEv) if v_idx.size else np.zeros((s_idx.size, 0))
+        t0 = -lu.solve(g0[eq] - lbg[eq])
+        n_v = v_idx.size
+        # T maps dv to dz over [s_idx, v_idx]
+        zi = np.concatenate([s_idx, v_idx])
+        T = np.vstack([S, np.eye(n_v)])
+        tz = np.concatenate([t0, np.zeros(n_v)])
+        Hzz = H[zi][:, zi]
+        Hzz = (0.5 * (Hzz + Hzz.T)).tocsr()
+        Hr = T.T @ (Hzz @ T)
+        Hr = 0.5 * (Hr + Hr.T)
+        cr = T.T @ (grad[zi] + Hzz @ tz)
+        # constraint rows: inequalities of g, then bounds of the states (soft)
+        JI = J[ineq][:, zi] if ineq.size else sp.csr_matrix((0, zi.size))
+        A_g = np.asarray(JI @ T)
+        a_g = g0[ineq] + JI @ tz
+        sb = np.isfinite(lbw[s_idx]) | np.isfinite(ubw[s_idx])
+        A_s = S[sb]
+        a_s = w0[s_idx][sb] + t0[sb]
+        A = np.vstack([A_g, A_s])
+        a = np.concatenate([a_g, a_s])
+        lo = np.concatenate([lbg[ineq], lbw[s_idx][sb]]) - a
+        hi = np.concatenate([ubg[ineq], ubw[s_idx][sb]]) - a
+        # softened: lo - alpha <= A dv <= hi + alpha, as two one-sided row sets; rows with
+        # lo == hi (a state fixed by its bounds, e.g. a final condition) stay hard
+        hard = lo == hi
+        up, dn = np.isfinite(hi) & ~hard, np.isfinite(lo) & ~hard
+        rows = np.vstack(
+            [
+                np.hstack([A[up], -np.ones((up.sum(), 1))]),
+                np.hstack([A[dn], np.ones((dn.sum(), 1))]),
+                np.hstack([A[hard], np.zeros((hard.sum(), 1))]),
+            ]
+        )
+        uba = np.concatenate([hi[up], np.full(dn.sum(), np.inf), hi[hard]])
+        lba = np.concatenate([np.full(up.sum(), -np.inf), lo[dn], lo[hard]])
+        Hq = np.zeros((n_v + 1, n_v + 1))
+        Hq[:n_v, :n_v] = Hr
+        gq = np.concatenate([cr, [self.gamma]])
+        lbx = np.concatenate([lbw[v_idx] - w0[v_idx], [0.0]])
+        ubx = np.concatenate([ubw[v_idx] - w0[v_idx], [np.inf]])
+        solver = self._qp(Hq.shape[0], rows.shape[0])
+        res = solver(h=Hq, g=gq, a=rows, lba=lba, uba=uba, lbx=lbx, ubx=ubx)
+        st = solver.stats()
+        y = np.array(res["x"]).ravel()
+        dv, alpha = y[:n_v], float(y[n_v])
+        w = w0.copy()
+        w[zi] = w0[zi] + T @ dv + tz
+        f, g = (np.array(a).ravel() for a in self._fg(w, p))
+        sides = (up, dn, hard)
+        lam_g = self._multipliers(res, J, zi, s_idx, eq, ineq, sides, sb, grad, Hzz, T @ dv + tz)
+        return QPResult(
+            w,
+            float(f[0]),
+            alpha,
+            lam_g,
+            str(st.get("return_status", "")),
+            bool(st.get("success", True)),
+        )
+
+    def _multipliers(self, res, J, zi, s_idx, eq, ineq, sides, sb, grad, Hzz, dz) -> np.ndarray:
+        """NLP constraint multipliers from the QP's: inequalities directly, equalities from
+        stationarity of the Lagrangian with respect to the eliminated states."""
+        lam_a = np.array(res["lam_a"]).ravel()
+        lam_rows = np.zeros(sides[0].size)
+        k = 0
+        for mask in sides:
+            lam_rows[np.nonzero(mask)[0]] += lam_a[k : k + mask.sum()]
+            k += mask.sum()
+        lam_I = lam_rows[: ineq.size]
+        mu_s = np.zeros(s_idx.size)
+        mu_s[sb] = lam_rows[ineq.size :]
+        n_s = s_idx.size
+        grad_model = grad[zi] + Hzz @ dz
+        rhs = grad_model[:n_s] + (J[ineq][:, s_idx].T @ lam_I if ineq.size else 0.0) + mu_s
+        JEs = J[eq][:, s_idx].tocsc()
+        lam_E = spla.spsolve(JEs.T.tocsc(), -rhs) if n_s else np.zeros(0)
+        lam = np.zeros(J.shape[0])
+        lam[eq] = lam_E
+        lam[ineq] = lam_I
+        return lam
+
+    def plant_gradient(self, w: np.ndarray, p: np.ndarray, lam_g: np.ndarray) -> np.ndarray:
+        """d(inner optimum)/d(plant) in scaled plant units: the Lagrangian's partial derivative."""
+        J = _sparse(self._jac(w, p)).tocsc()
+        grad = np.array(self._grad(w, p)).ravel()
+        return grad[self.plant_idx] + J[:, self.plant_idx].T @ lam_g
+
+    def _qp(self, n: int, m: int) -> ca.Function:
+        key = (n, m)
+        if key not in self._qp_cache:
+            hs = ca.Sparsity.dense(n, n)
+            as_ = ca.Sparsity.dense(m, n)
+            self._qp_cache[key] = ca.conic(
+                "inner_qp",
+                self.qp_solver,
+                {"h": hs, "a": as_},
+                {"error_on_fail": False, **self.qp_options},
+            )
+        return self._qp_cache[key]

@@ -1,0 +1,88 @@
+"""Nested co-design with a condensed-QP inner problem (thesis 2.17–2.39).
+
+Outer: SLSQP over the plant. Inner: for each plant, the control problem condensed into a QP
+(see `condensed_qp`), constraints softened with one slack alpha, gamma = 1000. The outer cost is
+the inner optimum plus a large multiple of the slack (the inner maximum violation); its gradient
+is the envelope-theorem derivative from the QP's multipliers.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..problem import Problem
+from .base import CoDesignSetup, StrategyResult, register, stage_summary
+from .condensed_qp import CondensedQP
+from .nested import outer_box, plant_only_constraints
+from .partial import _passive
+
+
+@register("nested_qp")
+def nested_qp(
+    problem: Problem,
+    transcription: dict,
+    solver_options: dict,
+    guess: Any = None,
+    plant_group: str = "plant",
+    passive_input: float = 0.0,
+    gamma: float = 1000.0,
+    violation_penalty: float = 1e4,
+    max_outer: int = 100,
+    outer_tol: float = 1e-9,
+    qp_solver: str = "qpoases",
+    **_: Any,
+) -> StrategyResult:
+    setup = CoDesignSetup(problem, transcription, solver_options, plant_group)
+    nlp = setup.nlp
+    first = _passive(setup, passive_input, guess)
+    plant_idx = np.array([nlp.design_index(n) for n in setup.plant])
+    qp = CondensedQP(nlp, plant_idx, gamma, qp_solver)
+    p = nlp.parameter_vector()
+    scale = nlp.w_scale[plant_idx]
+    state = {"w": first.w.copy(), "evals": 0, "best": None}
+
+    def inner(xp: np.ndarray):
+        lbw, ubw = nlp.lbw.copy(), nlp.ubw.copy()
+        lbw[plant_idx] = ubw[plant_idx] = xp / scale
+        w0 = np.clip(state["w"], lbw, ubw)
+        res = qp.solve(w0, p, lbw, ubw, nlp.lbg, nlp.ubg)
+        state["evals"] += 1
+        state["w"] = res.w
+        J = res.objective + violation_penalty * res.alpha
+        grad = qp.plant_gradient(res.w, p, res.lam_g) / scale
+        if res.alpha <= 1e-9 and (state["best"] is None or J < state["best"][0]):
+            state["best"] = (J, xp.copy(), res.w.copy())
+        return J, grad
+
+    box = outer_box(problem, setup.plant)
+    x0 = np.array([first.design[n] for n in setup.plant])
+    res = minimize(
+        lambda z: box.wrap(inner, z),
+        box.to_z(x0),
+        jac=True,
+        method="SLSQP",
+        bounds=box.bounds,
+        constraints=box.constraints(plant_only_constraints(setup)),
+        options={"maxiter": max_outer, "ftol": outer_tol},
+    )
+    xp = box.from_z(res.x)
+    # the final design, evaluated on the full NLP (plant fixed; inputs from the last QP)
+    final = setup.solver.solve(guess=state["w"], fixed=dict(zip(setup.plant, map(float, xp))))
+    stages = [
+        stage_summary("plant (passive), outer start", first),
+        {
+            "stage": "outer (SLSQP) over condensed QPs",
+            "status": res.message,
+            "success": bool(res.success),
+            "objective": float(res.fun),
+            "iterations": int(res.nit),
+            "qp_solves": state["evals"],
+        },
+        stage_summary("inner NLP at the outer optimum", final),
+    ]
+    ok = bool(res.success) and final.success
+    status = final.status if ok else f"outer: {res.message}; inner: {final.status}"
+    return StrategyResult("nested_qp", final, ok, status, int(res.nit), 0.0, stages)
