@@ -1,4 +1,4 @@
-"""The `codesign` command line: solve, check, sparsity, simulate, plot, list.
+"""The `codesign` command line: solve, check, sparsity, simulate, plot, list, compare.
 
 Exit codes: 0 success; 1 the solver did not converge or was interrupted (results are still
 written, marked so); 2 bad input (one line on stderr, nothing written); 3 an internal error (a
@@ -236,6 +236,15 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from .report.compare import run_command
+
+    spec = load_spec(args.file, args.set)
+    ok = run_command(spec, args.strategies, output_dir(spec, args.out, "-compare"), args.argv,
+                     args.quiet, Path(args.markdown) if args.markdown else None)
+    return EXIT_OK if ok else EXIT_FAILED
+
+
 # ---- list --------------------------------------------------------------------------------------
 def problem_dirs() -> list[Path]:
     """problems/ under the current directory and beside the installed package, each once."""
@@ -320,6 +329,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir", metavar="RUN_DIR")
     p.set_defaults(func=cmd_plot)
     sub.add_parser("list", help="list the shipped problems").set_defaults(func=cmd_list)
+    p = with_file("compare", "run several co-design strategies on one problem, side by side",
+                  "output folder (default: <run folder>-compare)")
+    p.add_argument("--strategies", nargs="+", metavar="S",
+                   help="strategies, each NAME or NAME:key=value,... (default: every registered "
+                        "one, with the variants the file's published values list)")
+    p.add_argument("--markdown", metavar="PATH", help="also write the page here")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=cmd_compare)
     return parser
 
 

@@ -22,6 +22,11 @@ from . import suspension as q
 
 STATE_NAMES = ("xi1", "xi2", "xi3", "xi4")  # zus - z0, zus', zs - zus, zs'
 STATE_SCALES = (0.01, 1.0, 0.05, 1.0)
+STATE_UNITS = ("m", "m/s", "m", "m/s")
+PLANT_UNITS = ("m", "m", "m", "", "m", "m", "m")
+#: units of the state-constraint limits (ξ3 bounds in m, damper-velocity limits in m/s)
+LIMIT_UNITS = {"rattle_space": "m", "spring_linearity": "m", "fatigue": "m", "zimmerli": "m",
+               "damper_pressure": "m/s", "damper_velocity": "m/s", "valve_lift": "m/s"}
 XI3_LIMITS = {"ramp": ("rattle_space",), "rough": ("spring_linearity", "fatigue", "zimmerli")}
 DAMPER_LIMITS = ("damper_pressure", "damper_velocity", "valve_lift")
 
@@ -65,13 +70,17 @@ def build_problem(cfg: SuspensionConfig | None = None, name: str = "suspension")
     cfg = cfg or SuspensionConfig()
     c = cfg.constants
     p = Problem(name)
-    xi = ca.vertcat(*[p.state(n, scale=s) for n, s in zip(STATE_NAMES, STATE_SCALES)])
+    xi = ca.vertcat(
+        *[p.state(n, scale=s, unit=un) for n, s, un in zip(STATE_NAMES, STATE_SCALES, STATE_UNITS)]
+    )
     u = p.control("u", lb=-cfg.u_max, ub=cfg.u_max, init=0.0, hold=cfg.hold, unit="N")
     inits = cfg.plant_init or [None] * 7
     xp = ca.vertcat(
         *[
-            p.design(n, group="plant", lb=lo, ub=hi, init=v0)
-            for n, lo, hi, v0 in zip(q.PLANT_NAMES, q.PLANT_LOWER, q.PLANT_UPPER, inits)
+            p.design(n, group="plant", lb=lo, ub=hi, init=v0, unit=un)
+            for n, lo, hi, v0, un in zip(
+                q.PLANT_NAMES, q.PLANT_LOWER, q.PLANT_UPPER, inits, PLANT_UNITS
+            )
         ]
     )
     z0dot = p.data("z0dot", unit="m/s")
@@ -82,7 +91,7 @@ def build_problem(cfg: SuspensionConfig | None = None, name: str = "suspension")
     for gname, g in q.plant_constraints(xp, c).items():
         p.design_constraint(gname, g, ub=0.0, scale=1.0)
     bounds = {
-        n: p.derived(n, b)
+        n: p.derived(n, b, unit=LIMIT_UNITS[n])
         for n, b in q.state_constraint_bounds(xp, c).items()
         if not isinstance(b, float)
     }
