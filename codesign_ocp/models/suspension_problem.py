@@ -25,8 +25,15 @@ STATE_SCALES = (0.01, 1.0, 0.05, 1.0)
 STATE_UNITS = ("m", "m/s", "m", "m/s")
 PLANT_UNITS = ("m", "m", "m", "", "m", "m", "m")
 #: units of the state-constraint limits (ξ3 bounds in m, damper-velocity limits in m/s)
-LIMIT_UNITS = {"rattle_space": "m", "spring_linearity": "m", "fatigue": "m", "zimmerli": "m",
-               "damper_pressure": "m/s", "damper_velocity": "m/s", "valve_lift": "m/s"}
+LIMIT_UNITS = {
+    "rattle_space": "m",
+    "spring_linearity": "m",
+    "fatigue": "m",
+    "zimmerli": "m",
+    "damper_pressure": "m/s",
+    "damper_velocity": "m/s",
+    "valve_lift": "m/s",
+}
 XI3_LIMITS = {"ramp": ("rattle_space",), "rough": ("spring_linearity", "fatigue", "zimmerli")}
 DAMPER_LIMITS = ("damper_pressure", "damper_velocity", "valve_lift")
 
