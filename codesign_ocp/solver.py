@@ -179,6 +179,32 @@ class Solver:
             interrupted=interrupted,
         )
 
+    def nlp_function(self, w: np.ndarray, p: np.ndarray) -> float:
+        """The NLP objective at a scaled point w."""
+        if not hasattr(self, "_f_fn"):
+            self._f_fn = ca.Function("objective", [self.nlp.w, self.nlp.P], [self.nlp.f_obj])
+        return float(self._f_fn(w, p))
+
+    def evaluate(self, w: np.ndarray, parameters: Mapping[str, float] | None = None) -> Solution:
+        """A Solution at a given scaled point, without optimizing (a closed-loop run, say)."""
+        nlp = self.nlp
+        pvec = nlp.parameter_vector(dict(parameters or {}))
+        stats = {"return_status": "Evaluated", "success": True, "iter_count": 0}
+        return Solution(
+            nlp,
+            np.asarray(w, float),
+            stats,
+            pvec,
+            nlp.lbw,
+            nlp.ubw,
+            nlp.lbg,
+            nlp.ubg,
+            lam_x=np.zeros(w.size),
+            lam_g=np.zeros(nlp.g.numel()),
+            time_build_s=nlp.time_build_s,
+            time_solve_s=0.0,
+        )
+
     def _constant_rows(self, lbw: np.ndarray, ubw: np.ndarray) -> np.ndarray:
         """Constraint rows whose every variable is fixed (lbw == ubw)."""
         sp = self.jacobian_sparsity()

@@ -38,6 +38,26 @@ class QPResult:
     success: bool
 
 
+@dataclass
+class Condensed:
+    """The plant-dependent matrices of a condensed QP (see CondensedQP.condense)."""
+
+    s_idx: np.ndarray
+    v_idx: np.ndarray
+    zi: np.ndarray
+    eq: np.ndarray
+    ineq: np.ndarray
+    sb: np.ndarray
+    J: sp.csr_matrix
+    lu: object
+    S: np.ndarray
+    T: np.ndarray
+    Hzz: sp.csr_matrix
+    Hr: np.ndarray
+    JI: sp.csr_matrix
+    A: np.ndarray
+
+
 class CondensedQP:
     """Condense and solve the inner QP of `nlp` for a fixed set of variables.
 
@@ -71,7 +91,7 @@ class CondensedQP:
         self._qp_cache: dict = {}
 
     # -------------------------------------------------------------------------------------
-    def solve(
+    def condense(
         self,
         w0: np.ndarray,
         p: np.ndarray,
@@ -79,25 +99,25 @@ class CondensedQP:
         ubw: np.ndarray,
         lbg: np.ndarray,
         ubg: np.ndarray,
-    ) -> QPResult:
-        """Solve the inner QP around w0 (any point with the plant at its fixed values)."""
+    ) -> Condensed:
+        """The matrices of the condensed QP for the fixed variables of (lbw, ubw) at w0.
+
+        Valid for every point and parameter value with the same fixed plant, so long as the
+        inner problem is linear-quadratic (new initial states or data change offsets only).
+        """
         free = lbw < ubw
         free[self.plant_idx] = False
         s_idx = self.state_all  # states fixed by bounds (final values) become hard rows
         v_mask = free.copy()
         v_mask[s_idx] = False
         v_idx = np.nonzero(v_mask)[0]
-        f0, g0 = (np.array(a).ravel() for a in self._fg(w0, p))
         J = _sparse(self._jac(w0, p)).tocsr()
         H = _sparse(self._hess(w0, p)).tocsc()
-        grad = np.array(self._grad(w0, p)).ravel()
         eq = np.nonzero((lbg == ubg) & np.isfinite(lbg))[0]
         ineq = np.nonzero(
             ~((lbg == ubg) & np.isfinite(lbg)) & (np.isfinite(lbg) | np.isfinite(ubg))
         )[0]
-        # only rows that depend on a free variable
-        Jfree = J[:, np.nonzero(free)[0]]
-        live = np.diff(Jfree.tocsr().indptr) > 0
+        live = np.diff(J[:, np.nonzero(free)[0]].tocsr().indptr) > 0  # rows with a free variable
         eq, ineq = eq[live[eq]], ineq[live[ineq]]
         JEs = J[eq][:, s_idx].tocsc()
         if JEs.shape[0] != JEs.shape[1]:
@@ -106,35 +126,45 @@ class CondensedQP:
                 "from the inputs (condensing needs as many defects as free states)"
             )
         lu = spla.splu(JEs)
-        JEv = J[eq][:, v_idx].toarray()
-        # dz_s = S dv + t0  with  S = -JEs^-1 JEv,  t0 = -JEs^-1 (g_E0 - b_E)
-        S = -lu.solve(JEv) if v_idx.size else np.zeros((s_idx.size, 0))
-        t0 = -lu.solve(g0[eq] - lbg[eq])
         n_v = v_idx.size
-        # T maps dv to dz over [s_idx, v_idx]
+        # dz_s = S dv + t0  with  S = -JEs^-1 JEv; T maps dv to dz over [s_idx, v_idx]
+        S = -lu.solve(J[eq][:, v_idx].toarray()) if n_v else np.zeros((s_idx.size, 0))
         zi = np.concatenate([s_idx, v_idx])
         T = np.vstack([S, np.eye(n_v)])
-        tz = np.concatenate([t0, np.zeros(n_v)])
         Hzz = H[zi][:, zi]
         Hzz = (0.5 * (Hzz + Hzz.T)).tocsr()
         Hr = T.T @ (Hzz @ T)
-        Hr = 0.5 * (Hr + Hr.T)
-        cr = T.T @ (grad[zi] + Hzz @ tz)
-        # constraint rows: inequalities of g, then bounds of the states (soft)
         JI = J[ineq][:, zi] if ineq.size else sp.csr_matrix((0, zi.size))
-        A_g = np.asarray(JI @ T)
-        a_g = g0[ineq] + JI @ tz
         sb = np.isfinite(lbw[s_idx]) | np.isfinite(ubw[s_idx])
-        A_s = S[sb]
-        a_s = w0[s_idx][sb] + t0[sb]
-        A = np.vstack([A_g, A_s])
-        a = np.concatenate([a_g, a_s])
-        lo = np.concatenate([lbg[ineq], lbw[s_idx][sb]]) - a
-        hi = np.concatenate([ubg[ineq], ubw[s_idx][sb]]) - a
+        A = np.vstack([np.asarray(JI @ T), S[sb]])
+        return Condensed(s_idx, v_idx, zi, eq, ineq, sb, J, lu, S, T, Hzz, 0.5 * (Hr + Hr.T), JI, A)
+
+    def solve(
+        self,
+        w0: np.ndarray,
+        p: np.ndarray,
+        lbw: np.ndarray,
+        ubw: np.ndarray,
+        lbg: np.ndarray,
+        ubg: np.ndarray,
+        condensed: Condensed | None = None,
+    ) -> QPResult:
+        """Solve the inner QP around w0 (any point with the plant at its fixed values)."""
+        c = condensed or self.condense(w0, p, lbw, ubw, lbg, ubg)
+        s_idx, v_idx, zi, sb, n_v = c.s_idx, c.v_idx, c.zi, c.sb, c.v_idx.size
+        _, g0 = (np.array(a).ravel() for a in self._fg(w0, p))
+        grad = np.array(self._grad(w0, p)).ravel()
+        t0 = -c.lu.solve(g0[c.eq] - lbg[c.eq])
+        tz = np.concatenate([t0, np.zeros(n_v)])
+        cr = c.T.T @ (grad[zi] + c.Hzz @ tz)
+        a = np.concatenate([g0[c.ineq] + c.JI @ tz, w0[s_idx][sb] + t0[sb]])
+        lo = np.concatenate([lbg[c.ineq], lbw[s_idx][sb]]) - a
+        hi = np.concatenate([ubg[c.ineq], ubw[s_idx][sb]]) - a
         # softened: lo - alpha <= A dv <= hi + alpha, as two one-sided row sets; rows with
         # lo == hi (a state fixed by its bounds, e.g. a final condition) stay hard
         hard = lo == hi
         up, dn = np.isfinite(hi) & ~hard, np.isfinite(lo) & ~hard
+        A = c.A
         rows = np.vstack(
             [
                 np.hstack([A[up], -np.ones((up.sum(), 1))]),
@@ -145,7 +175,7 @@ class CondensedQP:
         uba = np.concatenate([hi[up], np.full(dn.sum(), np.inf), hi[hard]])
         lba = np.concatenate([np.full(up.sum(), -np.inf), lo[dn], lo[hard]])
         Hq = np.zeros((n_v + 1, n_v + 1))
-        Hq[:n_v, :n_v] = Hr
+        Hq[:n_v, :n_v] = c.Hr
         gq = np.concatenate([cr, [self.gamma]])
         lbx = np.concatenate([lbw[v_idx] - w0[v_idx], [0.0]])
         ubx = np.concatenate([ubw[v_idx] - w0[v_idx], [np.inf]])
@@ -154,11 +184,11 @@ class CondensedQP:
         st = solver.stats()
         y = np.array(res["x"]).ravel()
         dv, alpha = y[:n_v], float(y[n_v])
+        dz = c.T @ dv + tz
         w = w0.copy()
-        w[zi] = w0[zi] + T @ dv + tz
-        f, g = (np.array(a).ravel() for a in self._fg(w, p))
-        sides = (up, dn, hard)
-        lam_g = self._multipliers(res, J, zi, s_idx, eq, ineq, sides, sb, grad, Hzz, T @ dv + tz)
+        w[zi] = w0[zi] + dz
+        f, _ = (np.array(a).ravel() for a in self._fg(w, p))
+        lam_g = self._multipliers(res, c, (up, dn, hard), grad, dz)
         return QPResult(
             w,
             float(f[0]),
@@ -168,7 +198,7 @@ class CondensedQP:
             bool(st.get("success", True)),
         )
 
-    def _multipliers(self, res, J, zi, s_idx, eq, ineq, sides, sb, grad, Hzz, dz) -> np.ndarray:
+    def _multipliers(self, res, c: Condensed, sides, grad, dz) -> np.ndarray:
         """NLP constraint multipliers from the QP's: inequalities directly, equalities from
         stationarity of the Lagrangian with respect to the eliminated states."""
         lam_a = np.array(res["lam_a"]).ravel()
@@ -177,17 +207,17 @@ class CondensedQP:
         for mask in sides:
             lam_rows[np.nonzero(mask)[0]] += lam_a[k : k + mask.sum()]
             k += mask.sum()
-        lam_I = lam_rows[: ineq.size]
-        mu_s = np.zeros(s_idx.size)
-        mu_s[sb] = lam_rows[ineq.size :]
-        n_s = s_idx.size
-        grad_model = grad[zi] + Hzz @ dz
-        rhs = grad_model[:n_s] + (J[ineq][:, s_idx].T @ lam_I if ineq.size else 0.0) + mu_s
-        JEs = J[eq][:, s_idx].tocsc()
-        lam_E = spla.spsolve(JEs.T.tocsc(), -rhs) if n_s else np.zeros(0)
+        lam_I = lam_rows[: c.ineq.size]
+        mu_s = np.zeros(c.s_idx.size)
+        mu_s[c.sb] = lam_rows[c.ineq.size :]
+        n_s = c.s_idx.size
+        grad_model = grad[c.zi] + c.Hzz @ dz
+        J = c.J
+        rhs = grad_model[:n_s] + (J[c.ineq][:, c.s_idx].T @ lam_I if c.ineq.size else 0.0) + mu_s
+        lam_E = c.lu.solve(-rhs, trans="T") if n_s else np.zeros(0)
         lam = np.zeros(J.shape[0])
-        lam[eq] = lam_E
-        lam[ineq] = lam_I
+        lam[c.eq] = lam_E
+        lam[c.ineq] = lam_I
         return lam
 
     def plant_gradient(self, w: np.ndarray, p: np.ndarray, lam_g: np.ndarray) -> np.ndarray:

@@ -1,0 +1,197 @@
+"""Nested co-design with a receding-horizon MPC as the inner loop (thesis §2, nested MPC).
+
+For a plant, each scenario is run in closed loop: at the start of every input block the MPC
+solves the condensed QP of a window of `horizon_s` seconds that sees only the data (road) inside
+it, from the current state; the first block of its inputs is applied, and the plant is advanced
+by the transcription's own equations (so that the closed-loop cost is the full problem's cost of
+that trajectory). The outer search over the plant (SLSQP with forward-difference gradients: the
+closed-loop cost has no exact sensitivity) minimizes the closed-loop cost.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..errors import ProblemError
+from ..nlp import TranscribedNLP, evaluate_source
+from ..problem import Problem, Scenario
+from ..stepping import _step_function
+from .base import CoDesignSetup, StrategyResult, register, stage_summary
+from .condensed_qp import CondensedQP
+from .nested import outer_box, plant_only_constraints
+from .partial import _passive
+
+
+class ClosedLoopMPC:
+    """Closed-loop runs of every scenario of a problem under MPC, for given plant values."""
+
+    def __init__(self, setup: CoDesignSetup, horizon_s: float, gamma: float, qp_solver: str):
+        nlp, pb = setup.nlp, setup.problem
+        if len(nlp.controls) == 0:
+            raise ProblemError("nested_mpc: the problem has no control input for the MPC")
+        self.setup, self.nlp = setup, nlp
+        self.step = _step_function(nlp)
+        self.windows = []
+        for lay in nlp.layouts:
+            sc = lay.scenario
+            h = (sc.tf - sc.t0) / sc.N
+            if sc.mesh is not None or sc.free_tf:
+                raise ProblemError(f"nested_mpc: scenario {sc.name!r} needs a uniform, fixed grid")
+            hold = max(c.hold for c in nlp.controls)
+            n_h = max(hold, int(math.ceil(round(horizon_s / h, 9) / hold)) * hold)
+            wpb = copy.copy(pb)  # the same model and constraints, one window scenario
+            here = lambda item, n=sc.name: item.scenarios is None or n in item.scenarios
+            wpb.constraints = [c for c in pb.constraints if here(c) and c.kind != "design"]
+            wpb.costs = [c for c in pb.costs if here(c)]
+            wpb.scenarios = [
+                Scenario(
+                    sc.name,
+                    tf=n_h * h,
+                    N=n_h,
+                    weight=1.0,
+                    data=dict(sc.data),
+                    parameters=dict(sc.parameters),
+                    initial=dict.fromkeys([v.name for v in pb.states], 0.0),
+                )
+            ]
+            wnlp = TranscribedNLP(wpb, nlp.transcription)
+            pidx = np.array([wnlp.design_index(n) for n in setup.plant])
+            self.windows.append((lay, wnlp, CondensedQP(wnlp, pidx, gamma, qp_solver), hold))
+
+    def run(self, design: dict[str, float]) -> tuple[np.ndarray, float, int]:
+        """Closed-loop runs for `design`: the full NLP point, its objective, the QP count."""
+        nlp = self.nlp
+        dvec = np.array([design[v.name] for v in nlp.designs], float)
+        pvec = nlp.parameter_vector()
+        scen, n_qp = {}, 0
+        for lay, wnlp, qp, hold in self.windows:
+            sc = lay.scenario
+            grid = lay.grid(sc.tf)
+            h = grid[1] - grid[0]
+            ps = nlp.model_parameters(
+                dvec, pvec[nlp.np_ * (1 + lay.index) : nlp.np_ * (2 + lay.index)]
+            )
+            W = nlp.data_matrix(lay)
+            nt = len(nlp.transcription.data_taus)
+            lbw, ubw = wnlp.lbw.copy(), wnlp.ubw.copy()
+            for n, v in design.items():
+                k = wnlp.design_index(n)
+                lbw[k] = ubw[k] = v / wnlp.w_scale[k]
+            wlay = wnlp.layouts[0]
+            x0_idx = np.arange(wlay.X.start, wlay.X.start + nlp.nx)
+            X = np.zeros((nlp.nx, sc.N + 1))
+            X[:, 0] = [sc.initial.get(v.name, v.init) for v in nlp.states]
+            Xc = np.zeros((nlp.nx, nlp.transcription.n_interior, sc.N))
+            U = np.zeros((nlp.nu, sc.N))
+            w0 = np.clip(wnlp.initial_guess(), lbw, ubw)
+            condensed = None
+            for k0 in range(0, sc.N, hold):
+                shift = grid[k0] - sc.t0
+                data = {
+                    v.name: (
+                        lambda t, s=sc.data[v.name], d=shift: evaluate_source(
+                            s, np.asarray(t) + d, "data"
+                        )
+                    )
+                    for v in nlp.data_inputs
+                }
+                pw = wnlp.parameter_vector(data={sc.name: data} if data else None)
+                lbw[x0_idx] = ubw[x0_idx] = X[:, k0] / wnlp.x_scale
+                w0[x0_idx] = lbw[x0_idx]
+                if condensed is None:
+                    condensed = qp.condense(w0, pw, lbw, ubw, wnlp.lbg, wnlp.ubg)
+                res = qp.solve(w0, pw, lbw, ubw, wnlp.lbg, wnlp.ubg, condensed)
+                n_qp += 1
+                u_first = wnlp.control_on_intervals(
+                    wlay, wnlp.unpack(res.w)["scenarios"][sc.name]["U"]
+                )[:, 0]
+                for k in range(k0, min(k0 + hold, sc.N)):
+                    U[:, k] = u_first
+                    x1, xc, _ = self.step(
+                        X[:, k], u_first, dvec, ps, W[:, k * nt : (k + 1) * nt], grid[k], h
+                    )
+                    X[:, k + 1] = np.array(x1).ravel()
+                    Xc[:, :, k] = np.array(xc)
+                w0 = res.w  # the next window starts from this one's plan
+            blocks = [U[j, :: c.hold] for j, c in enumerate(nlp.controls)]
+            scen[sc.name] = {"tf": sc.tf, "X": X, "Xc": Xc, "U": blocks}
+        w = nlp.pack(dvec, scen)
+        f = float(self.setup.solver.nlp_function(w, pvec))
+        return w, f, n_qp
+
+
+@register("nested_mpc")
+def nested_mpc(
+    problem: Problem,
+    transcription: dict,
+    solver_options: dict,
+    guess: Any = None,
+    plant_group: str = "plant",
+    horizon_s: float = 0.1,
+    passive_input: float = 0.0,
+    gamma: float = 1000.0,
+    max_outer: int = 15,
+    fd_step: float = 1e-4,
+    qp_solver: str = "qpoases",
+    **_: Any,
+) -> StrategyResult:
+    setup = CoDesignSetup(problem, transcription, solver_options, plant_group)
+    if setup.control:
+        raise ProblemError("nested_mpc: control design variables are not supported (inputs only)")
+    first = _passive(setup, passive_input, guess)
+    loop = ClosedLoopMPC(setup, horizon_s, gamma, qp_solver)
+    box = outer_box(problem, setup.plant)
+    stats = {"runs": 0, "qps": 0}
+
+    def cost(x: np.ndarray) -> float:
+        _, f, n = loop.run(dict(zip(setup.plant, map(float, x))))
+        stats["runs"] += 1
+        stats["qps"] += n
+        return f
+
+    def fun(z: np.ndarray) -> tuple[float, np.ndarray]:
+        f0 = cost(box.from_z(z))
+        g = np.zeros(z.size)
+        for i in range(z.size):  # forward differences, stepping inside the box
+            dz = fd_step if z[i] + fd_step <= 1.0 else -fd_step
+            zi = z.copy()
+            zi[i] += dz
+            g[i] = (cost(box.from_z(zi)) - f0) / dz
+        return f0, g
+
+    x0 = np.array([first.design[n] for n in setup.plant])
+    res = minimize(
+        fun,
+        box.to_z(x0),
+        jac=True,
+        method="SLSQP",
+        bounds=box.bounds,
+        constraints=box.constraints(plant_only_constraints(setup)),
+        options={"maxiter": max_outer, "ftol": 1e-7},
+    )
+    design = dict(zip(setup.plant, map(float, box.from_z(res.x))))
+    w, f, _ = loop.run(design)
+    # the closed-loop point, evaluated as a Solution of the full NLP (no optimization)
+    final = setup.solver.evaluate(w)
+    stages = [
+        stage_summary("plant (passive), outer start", first),
+        {
+            "stage": f"outer (SLSQP, forward differences) over MPC runs, H = {horizon_s} s",
+            "status": res.message,
+            "success": bool(res.success),
+            "objective": f,
+            "iterations": int(res.nit),
+            "closed_loop_runs": stats["runs"],
+            "qp_solves": stats["qps"],
+        },
+    ]
+    ok = bool(res.success) or int(res.nit) >= max_outer
+    status = "closed loop evaluated" + ("" if res.success else f" (outer: {res.message})")
+    return StrategyResult(
+        "nested_mpc", final, ok and final.max_violation < 1e-6, status, int(res.nit), 0.0, stages
+    )
