@@ -27,6 +27,10 @@ from .nested import outer_box, plant_only_constraints
 from .partial import _passive
 
 
+def _applies(item, scenario: str) -> bool:
+    return item.scenarios is None or scenario in item.scenarios
+
+
 class ClosedLoopMPC:
     """Closed-loop runs of every scenario of a problem under MPC, for given plant values."""
 
@@ -45,9 +49,10 @@ class ClosedLoopMPC:
             hold = max(c.hold for c in nlp.controls)
             n_h = max(hold, int(math.ceil(round(horizon_s / h, 9) / hold)) * hold)
             wpb = copy.copy(pb)  # the same model and constraints, one window scenario
-            here = lambda item, n=sc.name: item.scenarios is None or n in item.scenarios
-            wpb.constraints = [c for c in pb.constraints if here(c) and c.kind != "design"]
-            wpb.costs = [c for c in pb.costs if here(c)]
+            wpb.constraints = [
+                c for c in pb.constraints if _applies(c, sc.name) and c.kind != "design"
+            ]
+            wpb.costs = [c for c in pb.costs if _applies(c, sc.name)]
             wpb.scenarios = [
                 Scenario(
                     sc.name,
