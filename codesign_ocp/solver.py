@@ -3,16 +3,51 @@
 from __future__ import annotations
 
 import math
+import signal
+import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from .errors import ProblemError
+from .errors import CodesignError, ProblemError
 from .nlp import TranscribedNLP
 from .solution import Solution
+
+
+class SolveInterrupted(CodesignError):
+    """Ctrl-C stopped a solve; `solution` holds the point IPOPT had reached, marked interrupted."""
+
+    def __init__(self, solution: Solution) -> None:
+        self.solution = solution
+        super().__init__("the solve was interrupted")
+
+
+@contextmanager
+def _sigint_recorded() -> Iterator[threading.Event]:
+    """Record Ctrl-C while letting it through (CasADi stops IPOPT on KeyboardInterrupt and
+    returns a status of its own, so the flag is how we learn of it)."""
+    flag = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+    previous = signal.getsignal(signal.SIGINT)
+
+    def handler(signum, frame):
+        flag.set()
+        if callable(previous):
+            previous(signum, frame)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, handler)
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
 
 DEFAULT_IPOPT = {
     "ipopt.tol": 1e-8,
@@ -145,11 +180,12 @@ class Solver:
         solver = self.function(warm=warm_start is not None)
         t = time.perf_counter()
         interrupted = False
-        try:
-            res = solver(**args)
-        except KeyboardInterrupt:
-            interrupted = True
-            res = None
+        with _sigint_recorded() as flag:
+            try:
+                res = solver(**args)
+            except KeyboardInterrupt:
+                res = None
+        interrupted = flag.is_set() or res is None
         t_solve = time.perf_counter() - t
         stats = dict(solver.stats())
         if res is None:
@@ -162,7 +198,7 @@ class Solver:
             }
             stats["return_status"] = "User_Requested_Stop"
             stats["success"] = False
-        return Solution(
+        sol = Solution(
             nlp,
             np.array(res["x"]).ravel(),
             stats,
@@ -178,6 +214,9 @@ class Solver:
             dropped_rows=dropped,
             interrupted=interrupted,
         )
+        if interrupted:
+            raise SolveInterrupted(sol)
+        return sol
 
     def nlp_function(self, w: np.ndarray, p: np.ndarray) -> float:
         """The NLP objective at a scaled point w."""

@@ -86,8 +86,22 @@ def run_strategy(
     fn = STRATEGIES.get(name)
     if fn is None:
         raise ProblemError(f"unknown strategy {name!r}; choose one of " + ", ".join(STRATEGIES))
+    from ..solver import SolveInterrupted
+
     t = time.perf_counter()
-    res = fn(problem, dict(transcription or {}), dict(solver_options or {}), **options)
+    try:
+        res = fn(problem, dict(transcription or {}), dict(solver_options or {}), **options)
+    except SolveInterrupted as stop:  # Ctrl-C: keep what the interrupted solve had reached
+        sol = stop.solution
+        res = StrategyResult(
+            name,
+            sol,
+            False,
+            f"interrupted ({sol.status})",
+            sol.iterations,
+            0.0,
+            [stage_summary("interrupted", sol)],
+        )
     res.time_s = time.perf_counter() - t
     return res
 
