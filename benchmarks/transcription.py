@@ -11,7 +11,6 @@ solve time = IPOPT's own wall time. Writes benchmarks/results/transcription.json
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import platform
 import time
@@ -37,9 +36,19 @@ def mapped(N: int, scheme: str, expand: bool) -> dict:
     solver.function()
     t_setup = time.perf_counter() - t
     sol = solver.solve()
-    return {"N": N, "scheme": scheme, "expand": expand, "build_s": t_assemble + t_setup, "assemble_s": t_assemble,
-            "setup_s": t_setup, "solve_s": sol.time_solve_s, "objective": sol.objective,
-            "status": sol.status, "iterations": sol.iterations, **nlp.sizes()}
+    return {
+        "N": N,
+        "scheme": scheme,
+        "expand": expand,
+        "build_s": t_assemble + t_setup,
+        "assemble_s": t_assemble,
+        "setup_s": t_setup,
+        "solve_s": sol.time_solve_s,
+        "objective": sol.objective,
+        "status": sol.status,
+        "iterations": sol.iterations,
+        **nlp.sizes(),
+    }
 
 
 def naive(N: int) -> dict:
@@ -54,7 +63,8 @@ def naive(N: int) -> dict:
         c, s = ca.cos(x[1]), ca.sin(x[1])
         a1 = (ell * m2 * s * x[3] ** 2 + u + m2 * g * c * s) / (m1 + m2 * (1 - c**2))
         a2 = -(ell * m2 * c * s * x[3] ** 2 + u * c + (m1 + m2) * g * s) / (
-            ell * m1 + ell * m2 * (1 - c**2))
+            ell * m1 + ell * m2 * (1 - c**2)
+        )
         return ca.vertcat(x[2], x[3], a1, a2)
 
     h = T / N
@@ -77,10 +87,17 @@ def naive(N: int) -> dict:
     t_total = time.perf_counter() - t
     st = sol.stats()
     t_ipopt = float(st.get("t_wall_total", 0.0))
-    return {"N": N, "scheme": "trapezoidal (Opti, loop)", "build_s": t_assemble + t_total - t_ipopt,
-            "assemble_s": t_assemble, "setup_s": t_total - t_ipopt, "solve_s": t_ipopt,
-            "objective": float(sol.value(J)), "status": st["return_status"],
-            "iterations": st["iter_count"]}
+    return {
+        "N": N,
+        "scheme": "trapezoidal (Opti, loop)",
+        "build_s": t_assemble + t_total - t_ipopt,
+        "assemble_s": t_assemble,
+        "setup_s": t_total - t_ipopt,
+        "solve_s": t_ipopt,
+        "objective": float(sol.value(J)),
+        "status": st["return_status"],
+        "iterations": st["iter_count"],
+    }
 
 
 def growth_exponent(rows: list[dict], key: str) -> float:
@@ -95,28 +112,42 @@ def main() -> None:
     ap.add_argument("--naive-max", type=int, default=2000)
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "transcription.json"))
     args = ap.parse_args()
-    results: dict = {"problem": "cart_pole", "machine": platform.processor() or platform.machine(),
-                     "python": platform.python_version(), "casadi": ca.__version__,
-                     "mapped": {}, "naive": []}
+    results: dict = {
+        "problem": "cart_pole",
+        "machine": platform.processor() or platform.machine(),
+        "python": platform.python_version(),
+        "casadi": ca.__version__,
+        "mapped": {},
+        "naive": [],
+    }
     for scheme, expand in (("trapezoidal", False), ("trapezoidal", True), ("radau", False)):
         rows = []
         for N in args.sizes:
             r = mapped(N, scheme, expand)
             rows.append(r)
-            print(f"mapped {scheme:12s} expand={expand!s:5s} N={N:5d} build {r['build_s']:7.3f} s"
-                  f"  solve {r['solve_s']:7.3f} s  J={r['objective']:.6f} {r['status']}")
+            print(
+                f"mapped {scheme:12s} expand={expand!s:5s} N={N:5d} build {r['build_s']:7.3f} s"
+                f"  solve {r['solve_s']:7.3f} s  J={r['objective']:.6f} {r['status']}"
+            )
         key = scheme + (" (SX expanded)" if expand else "")
         results["mapped"][key] = {
-            "rows": rows, "build_exponent": growth_exponent(rows, "build_s"),
-            "solve_exponent": growth_exponent(rows, "solve_s")}
+            "rows": rows,
+            "build_exponent": growth_exponent(rows, "build_s"),
+            "solve_exponent": growth_exponent(rows, "solve_s"),
+        }
     for N in [n for n in args.sizes if n <= args.naive_max]:
         r = naive(N)
         results["naive"].append(r)
-        print(f"naive  trapezoidal  N={N:5d} build {r['build_s']:7.3f} s  "
-              f"solve {r['solve_s']:7.3f} s  J={r['objective']:.6f} {r['status']}")
+        print(
+            f"naive  trapezoidal  N={N:5d} build {r['build_s']:7.3f} s  "
+            f"solve {r['solve_s']:7.3f} s  J={r['objective']:.6f} {r['status']}"
+        )
     ref = {r["N"]: r for r in results["mapped"]["trapezoidal"]["rows"]}
-    results["speedup_build"] = {str(r["N"]): r["build_s"] / ref[r["N"]]["build_s"]
-                                for r in results["naive"] if r["N"] in ref}
+    results["speedup_build"] = {
+        str(r["N"]): r["build_s"] / ref[r["N"]]["build_s"]
+        for r in results["naive"]
+        if r["N"] in ref
+    }
     results["targets"] = {
         "build_exponent_max": 1.2,
         "build_exponent": results["mapped"]["trapezoidal"]["build_exponent"],

@@ -1,4 +1,4 @@
-"""The package's exception types: one for user mistakes, so a CLI can print a line, not a traceback."""
+"""The package's exception types: one for user mistakes, so that a CLI prints a line, not a trace."""
 
 from __future__ import annotations
 

@@ -434,7 +434,7 @@ class TranscribedNLP:
     def _add_path(
         self, W_path, sc, path, G, g_parts, lbg, ubg, gsc, Xp, Xcp, U, Dphys, Ps, T, cum, frac, grid
     ) -> None:
-        pb, tr, N = self.problem, self.transcription, sc.N
+        tr, N = self.transcription, sc.N
         args = self._model_args
         e = ca.vertcat(*[c.expr for c in path])
         scale = np.concatenate([c.scale for c in path])

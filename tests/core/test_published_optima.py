@@ -61,7 +61,7 @@ def test_cart_pole_converges_below_published_value():
 
 @pytest.mark.parametrize("scheme,degree", SCHEMES)
 def test_actuator_sizing_closed_form(scheme, degree):
-    """Closed form (examples.actuator_sizing): b* = (12/c)^(1/4) = sqrt(2), J* = 2 sqrt(12c) = 12."""
+    """Closed form (see examples.actuator_sizing): b* = (12/c)^(1/4) = sqrt 2, J* = 12."""
     sol = solve(examples.actuator_sizing(N=100), scheme, degree)
     assert sol.design["b"] == pytest.approx(math.sqrt(2), rel=1e-3)
     assert sol.objective == pytest.approx(examples.ACTUATOR_SIZING_J, rel=1e-3)
