@@ -20,6 +20,16 @@ from .errors import ProblemError
 
 INF = math.inf
 
+#: which kinds of declared names each per-scenario mapping may hold
+SCENARIO_KEY_KINDS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("data", ("data",)),
+    ("parameters", ("parameter",)),
+    ("initial", ("state",)),
+    ("final", ("state",)),
+    ("bounds", ("state", "control")),
+    ("guess", ("state", "control", "design")),
+)
+
 
 def _finite_or_inf(name: str, what: str, value: float) -> float:
     v = float(value)
@@ -525,14 +535,7 @@ class Problem:
         for n in self.data_inputs:
             if n.name not in s.data:
                 raise ProblemError(f"{w}: no values given for data input {n.name!r}")
-        for key, kinds in (
-            ("data", ("data",)),
-            ("parameters", ("parameter",)),
-            ("initial", ("state",)),
-            ("final", ("state",)),
-            ("bounds", ("state", "control")),
-            ("guess", ("state", "control", "design")),
-        ):
+        for key, kinds in SCENARIO_KEY_KINDS:
             for n in getattr(s, key):
                 v = self.variables.get(n)
                 if v is None or v.kind not in kinds:

@@ -23,7 +23,7 @@ import yaml
 
 from ..errors import InputError, ProblemError
 from ..models import registry
-from ..problem import Problem
+from ..problem import SCENARIO_KEY_KINDS, Problem
 from .expressions import (
     ENDPOINT_FUNCTIONS,
     RESERVED,
@@ -636,14 +636,7 @@ class _Builder:
                 continue  # built by the model component
             if sc.name in [s.name for s in p.scenarios]:
                 raise self.error((*loc, "name"), f"scenario name {sc.name!r} is already used")
-            for key, kinds in (
-                ("data", ("data",)),
-                ("parameters", ("parameter",)),
-                ("initial", ("state",)),
-                ("final", ("state",)),
-                ("bounds", ("state", "control")),
-                ("guess", ("state", "control", "design")),
-            ):
+            for key, kinds in SCENARIO_KEY_KINDS:
                 self.check_keys((*loc, key), getattr(sc, key), kinds)
             if not sc.tf > sc.t0:
                 raise self.error(

@@ -124,6 +124,22 @@ class OuterBox:
         ]
 
 
+def outer_search(setup: CoDesignSetup, fun, x0: np.ndarray, max_outer: int, outer_tol: float):
+    """SLSQP over the plant (scaled by its bounds) from x0, with the plant-only design
+    constraints; fun(xp) -> (J, dJ/dxp). Returns scipy's result and the plant found."""
+    box = outer_box(setup.problem, setup.plant)
+    res = minimize(
+        lambda z: box.wrap(fun, z),
+        box.to_z(x0),
+        jac=True,
+        method="SLSQP",
+        bounds=box.bounds,
+        constraints=box.constraints(plant_only_constraints(setup)),
+        options={"maxiter": max_outer, "ftol": outer_tol},
+    )
+    return res, dict(zip(setup.plant, map(float, box.from_z(res.x))))
+
+
 def outer_box(problem: Problem, plant: list[str]) -> OuterBox:
     lo = np.array([problem.variables[n].lb for n in plant], float)
     hi = np.array([problem.variables[n].ub for n in plant], float)
@@ -157,20 +173,9 @@ def nested(
         first = setup.solver.solve(guess=guess, fixed=setup.initial(setup.plant))
         stages.append(stage_summary("inner at the initial plant", first))
     inner = InnerProblem(setup, first, penalty)
-    box = outer_box(problem, setup.plant)
     x0 = np.array([first.design[n] for n in setup.plant])
-    res = minimize(
-        lambda z: box.wrap(inner, z),
-        box.to_z(x0),
-        jac=True,
-        method="SLSQP",
-        bounds=box.bounds,
-        constraints=box.constraints(plant_only_constraints(setup)),
-        options={"maxiter": max_outer, "ftol": outer_tol},
-    )
-    final = setup.solver.solve(
-        guess=inner.last.w, fixed=dict(zip(setup.plant, map(float, box.from_z(res.x))))
-    )
+    res, plant = outer_search(setup, inner, x0, max_outer, outer_tol)
+    final = setup.solver.solve(guess=inner.last.w, fixed=plant)
     if not final.success and inner.best is not None:
         final = inner.best
     stages.append(

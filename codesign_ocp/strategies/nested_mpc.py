@@ -15,7 +15,6 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..errors import ProblemError
 from ..nlp import TranscribedNLP, evaluate_source
@@ -23,7 +22,7 @@ from ..problem import Problem, Scenario
 from ..stepping import _step_function
 from .base import CoDesignSetup, StrategyResult, register, stage_summary
 from .condensed_qp import CondensedQP
-from .nested import outer_box, plant_only_constraints
+from .nested import outer_search
 from .partial import _passive
 
 
@@ -150,7 +149,6 @@ def nested_mpc(
         raise ProblemError("nested_mpc: control design variables are not supported (inputs only)")
     first = _passive(setup, passive_input, guess)
     loop = ClosedLoopMPC(setup, horizon_s, gamma, qp_solver)
-    box = outer_box(problem, setup.plant)
     stats = {"runs": 0, "qps": 0}
 
     def cost(x: np.ndarray) -> float:
@@ -159,27 +157,22 @@ def nested_mpc(
         stats["qps"] += n
         return f
 
-    def fun(z: np.ndarray) -> tuple[float, np.ndarray]:
-        f0 = cost(box.from_z(z))
-        g = np.zeros(z.size)
-        for i in range(z.size):  # forward differences, stepping inside the box
-            dz = fd_step if z[i] + fd_step <= 1.0 else -fd_step
-            zi = z.copy()
-            zi[i] += dz
-            g[i] = (cost(box.from_z(zi)) - f0) / dz
+    lo = np.array([problem.variables[n].lb for n in setup.plant])
+    hi = np.array([problem.variables[n].ub for n in setup.plant])
+
+    def fun(x: np.ndarray) -> tuple[float, np.ndarray]:
+        f0 = cost(x)
+        g = np.zeros(x.size)
+        for i in range(x.size):  # forward differences, stepping inside the bounds
+            dx = fd_step * (hi[i] - lo[i] if np.isfinite(hi[i] - lo[i]) else max(1.0, abs(x[i])))
+            dx = dx if x[i] + dx <= hi[i] else -dx
+            xi = x.copy()
+            xi[i] += dx
+            g[i] = (cost(xi) - f0) / dx
         return f0, g
 
     x0 = np.array([first.design[n] for n in setup.plant])
-    res = minimize(
-        fun,
-        box.to_z(x0),
-        jac=True,
-        method="SLSQP",
-        bounds=box.bounds,
-        constraints=box.constraints(plant_only_constraints(setup)),
-        options={"maxiter": max_outer, "ftol": 1e-7},
-    )
-    design = dict(zip(setup.plant, map(float, box.from_z(res.x))))
+    res, design = outer_search(setup, fun, x0, max_outer, 1e-7)
     w, f, _ = loop.run(design)
     # the closed-loop point, evaluated as a Solution of the full NLP (no optimization)
     final = setup.solver.evaluate(w)

@@ -11,12 +11,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..problem import Problem
 from .base import CoDesignSetup, StrategyResult, register, stage_summary
 from .condensed_qp import CondensedQP
-from .nested import outer_box, plant_only_constraints
+from .nested import outer_search
 from .partial import _passive
 
 
@@ -57,20 +56,10 @@ def nested_qp(
             state["best"] = (J, xp.copy(), res.w.copy())
         return J, grad
 
-    box = outer_box(problem, setup.plant)
     x0 = np.array([first.design[n] for n in setup.plant])
-    res = minimize(
-        lambda z: box.wrap(inner, z),
-        box.to_z(x0),
-        jac=True,
-        method="SLSQP",
-        bounds=box.bounds,
-        constraints=box.constraints(plant_only_constraints(setup)),
-        options={"maxiter": max_outer, "ftol": outer_tol},
-    )
-    xp = box.from_z(res.x)
+    res, plant = outer_search(setup, inner, x0, max_outer, outer_tol)
     # the final design, evaluated on the full NLP (plant fixed; inputs from the last QP)
-    final = setup.solver.solve(guess=state["w"], fixed=dict(zip(setup.plant, map(float, xp))))
+    final = setup.solver.solve(guess=state["w"], fixed=plant)
     stages = [
         stage_summary("plant (passive), outer start", first),
         {
