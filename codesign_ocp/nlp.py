@@ -82,6 +82,62 @@ class ScenarioLayout:
         return s.t0 + (tf - s.t0) * self.cum
 
 
+class _Collector:
+    """Blocks of NLP variables or constraints with their bounds, scales and names."""
+
+    def __init__(self, table: IndexTable) -> None:
+        self.table = table
+        self.parts: list[ca.MX] = []
+        self.lb: list[np.ndarray] = []
+        self.ub: list[np.ndarray] = []
+        self.scale: list[np.ndarray] = []
+
+    def add(
+        self,
+        expr: ca.MX,
+        lb,
+        ub,
+        scale,
+        group: str,
+        component,
+        scenario: str | None,
+        time,
+        scaled: bool = False,
+    ) -> slice:
+        """Append a block; lb, ub are physical unless `scaled` (then already divided)."""
+        n = int(expr.numel())
+        sc = np.broadcast_to(np.asarray(scale, float), (n,))
+        lo = np.broadcast_to(np.asarray(lb, float), (n,))
+        hi = np.broadcast_to(np.asarray(ub, float), (n,))
+        if not scaled:
+            lo, hi = lo / sc, hi / sc
+        self.parts.append(ca.vec(expr))
+        self.lb.append(lo)
+        self.ub.append(hi)
+        self.scale.append(sc)
+        return self.table.add(group, component, scenario, time, n)
+
+    def add_constraints(
+        self, values: ca.MX, items: list, group: str, scenario: str | None, times=np.nan
+    ) -> slice:
+        """Constraint items (stacked expressions, one column per time) divided by their scales."""
+        cols = int(values.size2())
+        scale = np.concatenate([c.scale for c in items])
+        comp = np.concatenate([[c.name] * c.size for c in items])
+        lo = np.tile(np.concatenate([c.lb for c in items]), cols)
+        hi = np.tile(np.concatenate([c.ub for c in items]), cols)
+        t = np.repeat(np.broadcast_to(np.asarray(times, float), (cols,)), scale.size)
+        sc = np.tile(scale, cols)
+        return self.add(
+            ca.vec(values) / ca.DM(sc), lo, hi, sc, group, np.tile(comp, cols), scenario, t
+        )
+
+    def finish(self) -> tuple[ca.MX, np.ndarray, np.ndarray, np.ndarray]:
+        cat = lambda a: np.concatenate(a) if a else np.zeros(0)  # noqa: E731
+        expr = ca.vertcat(*self.parts) if self.parts else ca.MX(0, 1)
+        return expr, cat(self.lb), cat(self.ub), cat(self.scale)
+
+
 class TranscribedNLP:
     """One NLP for all scenarios of a problem: symbolic parts, bounds, guess, names, scaling."""
 
@@ -135,250 +191,229 @@ class TranscribedNLP:
 
     # ---- assembly -----------------------------------------------------------------------
     def _assemble(self) -> None:
-        pb, tr = self.problem, self.transcription
-        nx, nc = self.nx, tr.n_interior
-        V, G = IndexTable(), IndexTable()
-        w_parts, lbw, ubw, g_parts, lbg, ubg = [], [], [], [], [], []
-        gsc: list[np.ndarray] = []  # the scale of each constraint row
+        pb = self.problem
+        V, G = _Collector(IndexTable()), _Collector(IndexTable())
 
-        # design variables, group by group (a block name per group)
-        D = ca.MX.sym("design", self.nd)
-        self.design_slices: dict[str, np.ndarray] = {}
-        order = []
+        # design variables, group by group (one block name per group); NLP position k holds
+        # design variable perm[k]
+        perm = np.array(
+            [i for grp in pb.design_groups for i, v in enumerate(self.designs) if v.group == grp],
+            dtype=int,
+        )
+        self.design_perm = perm
+        by_group = []
         for grp in pb.design_groups:
-            idx = [i for i, v in enumerate(self.designs) if v.group == grp]
-            order += idx
-            sl = V.add(f"design.{grp}", [self.designs[i].name for i in idx], None, np.nan, len(idx))
-            self.design_slices[grp] = np.arange(sl.start, sl.stop)
-        # reorder so that the design vector in the NLP follows the groups
-        perm = np.array(order, dtype=int)
-        Dvar = ca.MX.sym("design_by_group", self.nd)
-        inv = np.argsort(perm)
-        D = Dvar[inv.tolist()] if self.nd else ca.MX(0, 1)
-        self.design_perm = perm  # NLP position k holds design variable perm[k]
-        w_parts.append(Dvar)
-        lbw.append(_vals(self.designs, "lb")[perm] / self.d_scale[perm])
-        ubw.append(_vals(self.designs, "ub")[perm] / self.d_scale[perm])
-        Dphys = D * ca.DM(self.d_scale) if self.nd else D
+            k = perm[[self.designs[i].group == grp for i in perm]]
+            Dg = ca.MX.sym(f"design_{grp}", len(k))
+            V.add(
+                Dg,
+                _vals(self.designs, "lb")[k],
+                _vals(self.designs, "ub")[k],
+                self.d_scale[k],
+                f"design.{grp}",
+                [self.designs[i].name for i in k],
+                None,
+                np.nan,
+            )
+            by_group.append(Dg)
+        D = (
+            ca.vertcat(*by_group)[np.argsort(perm).tolist()] * ca.DM(self.d_scale)
+            if self.nd
+            else ca.MX(0, 1)
+        )
 
         # NLP parameters: fixed parameters (defaults, then one block per scenario), then each
         # scenario's data samples, so that neither needs a rebuild to change
         S = len(pb.scenarios)
         data_times = [self._data_times(sc) for sc in pb.scenarios]
         sizes = [self.np_ * (1 + S)] + [self.nw * t.size for t in data_times]
-        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         P = ca.MX.sym("p", int(offsets[-1]))
         self.P = P
         self.layouts: list[ScenarioLayout] = []
-        objective = 0
-        term_values = []
-
+        objective, term_values = 0, []
         for si, sc in enumerate(pb.scenarios):
-            N = sc.N
             Ps = P[self.np_ * (1 + si) : self.np_ * (2 + si)]
-            Ps = ca.vertcat(Ps, self.derived(Dphys, Ps))  # derived quantities: once, not per node
-            n_dt = data_times[si].size
-            data_sl = slice(int(offsets[1 + si]), int(offsets[2 + si]))
-            W_all = ca.reshape(P[data_sl], self.nw, n_dt) if self.nw else ca.MX(0, n_dt)
-            n_int = len(tr.data_taus) * N
-            frac = sc.interval_fractions()
-            cum = np.concatenate([[0.0], np.cumsum(frac)])
-            cum[-1] = 1.0
-            # final time
-            tf_sl = None
-            if sc.free_tf:
-                tf_scale = max(abs(sc.tf), 1e-9)
-                Tv = ca.MX.sym(f"tf_{sc.name}")
-                tf_sl = V.add("final_time", "tf", sc.name, np.nan, 1)
-                w_parts.append(Tv)
-                lbw.append([sc.tf_bounds[0] / tf_scale])
-                ubw.append([sc.tf_bounds[1] / tf_scale])
-                T = Tv * tf_scale
-            else:
-                T = ca.MX(sc.tf)
-            t_guess = sc.t0 + (sc.tf - sc.t0) * cum
-            # grid and interior states
-            Xs = ca.MX.sym(f"X_{sc.name}", nx, N + 1)
-            x_sl = V.add(
-                "states",
-                np.tile([v.name for v in self.states], N + 1),
-                sc.name,
-                np.repeat(t_guess, nx),
-            )
-            w_parts.append(ca.vec(Xs))
-            lo, hi = self._state_bounds(sc)
-            lb_x, ub_x = np.tile(lo, (N + 1, 1)).T, np.tile(hi, (N + 1, 1)).T
-            for key, col in (("initial", 0), ("final", N)):
-                for n, v in getattr(sc, key).items():
-                    i = [s.name for s in self.states].index(n)
-                    lb_x[i, col] = ub_x[i, col] = float(v)
-            lbw.append((lb_x / self.x_scale[:, None]).ravel(order="F"))
-            ubw.append((ub_x / self.x_scale[:, None]).ravel(order="F"))
-            Xcs = ca.MX.sym(f"Xc_{sc.name}", nx, nc * N)
-            t_int = (
-                sc.t0
-                + (sc.tf - sc.t0) * (cum[:-1, None] + frac[:, None] * tr.interior_taus[None, :])
-            ).ravel()
-            xc_sl = V.add(
-                "interior",
-                np.tile([v.name for v in self.states], nc * N),
-                sc.name,
-                np.repeat(t_int, nx),
-            )
-            w_parts.append(ca.vec(Xcs))
-            lbw.append(np.tile(lo / self.x_scale, nc * N))
-            ubw.append(np.tile(hi / self.x_scale, nc * N))
-            # controls, each with its own hold
-            u_rows, u_sls, n_blocks = [], [], []
-            for cv in self.controls:
-                nb = math.ceil(N / cv.hold)
-                Uj = ca.MX.sym(f"U_{cv.name}_{sc.name}", 1, nb)
-                sl = V.add("controls", cv.name, sc.name, t_guess[np.arange(nb) * cv.hold], nb)
-                u_sls.append(sl)
-                n_blocks.append(nb)
-                w_parts.append(ca.vec(Uj))
-                clo, chi = sc.bounds.get(cv.name, (cv.lb, cv.ub))
-                lbw.append(np.full(nb, clo / cv.scale))
-                ubw.append(np.full(nb, chi / cv.scale))
-                u_rows.append(Uj[:, (np.arange(N) // cv.hold).tolist()] * cv.scale)
-            U = ca.vertcat(*u_rows) if u_rows else ca.MX(0, N)
-
-            # defects and quadrature, mapped over the intervals
-            Wd = W_all[:, :n_int]
-            Xp = Xs * ca.repmat(ca.DM(self.x_scale), 1, N + 1)
-            Xcp = Xcs * ca.repmat(ca.DM(self.x_scale), 1, nc * N) if nc else ca.MX(nx, 0)
-            t0row = sc.t0 + (T - sc.t0) * ca.DM(cum[:-1]).T
-            hrow = (T - sc.t0) * ca.DM(frac).T
-            Fm = self.interval.map(N)
-            defect, quad = Fm(Xp[:, :N], Xp[:, 1:], Xcp, U, Dphys, Ps, Wd, t0row, hrow)
-            dscale = np.tile(self.x_scale, nc + 1)
-            defect = defect / ca.repmat(ca.DM(dscale), 1, N)
-            d_sl = G.add(
-                "defects",
-                np.tile([v.name for v in self.states], (nc + 1) * N),
-                sc.name,
-                np.repeat(
-                    t_guess[:-1, None] + np.diff(t_guess)[:, None] * tr.defect_taus[None, :],
-                    nx,
-                    axis=1,
-                ).ravel(),
-            )
-            g_parts.append(ca.vec(defect))
-            gsc.append(np.tile(dscale, N))
-            lbg.append(np.zeros(defect.numel()))
-            ubg.append(np.zeros(defect.numel()))
-
-            # path constraints at the grid points (and interior points if asked)
-            path = [c for c in pb.constraints if c.kind == "path" and self._applies(c, sc)]
-            pnames = [c.name for c in path]
-            p_start = len(G)
-            if path:
-                self._add_path(
-                    W_all[:, n_int:],
-                    sc,
-                    path,
-                    G,
-                    g_parts,
-                    lbg,
-                    ubg,
-                    gsc,
-                    Xp,
-                    Xcp,
-                    U,
-                    Dphys,
-                    Ps,
-                    T,
-                    cum,
-                    frac,
-                    t_guess,
-                )
-            p_sl = slice(p_start, len(G))
-
-            # boundary constraints and Mayer terms
-            x0, xf = Xp[:, 0], Xp[:, N]
-            bnd = [c for c in pb.constraints if c.kind == "boundary" and self._applies(c, sc)]
-            b_start = len(G)
-            if bnd:
-                e = ca.vertcat(*[c.expr for c in bnd])
-                sc_b = np.concatenate([c.scale for c in bnd])
-                fb = ca.Function("boundary", self._end_args, [e])
-                g_parts.append(fb(x0, xf, Dphys, Ps, T) / ca.DM(sc_b))
-                gsc.append(sc_b)
-                lbg.append(np.concatenate([c.lb for c in bnd]) / sc_b)
-                ubg.append(np.concatenate([c.ub for c in bnd]) / sc_b)
-                G.add(
-                    "boundary",
-                    np.concatenate([[c.name] * c.size for c in bnd]),
-                    sc.name,
-                    np.nan,
-                    int(sc_b.size),
-                )
-            b_sl = slice(b_start, len(G))
-
-            # cost terms of this scenario (term weight applied, scenario weight not)
-            terms = []
-            qsum = ca.sum2(quad) if self.lagrange_terms else ca.MX(0, 1)
-            for k, c in enumerate(self.lagrange_terms):
-                terms.append(c.weight * qsum[k] if self._applies(c, sc) else ca.MX(0))
-            for c in self.mayer_terms:
-                fm = ca.Function("mayer", self._end_args, [c.expr])
-                terms.append(
-                    c.weight * fm(x0, xf, Dphys, Ps, T) if self._applies(c, sc) else ca.MX(0)
-                )
-            tv = ca.vertcat(*terms)
-            term_values.append(tv)
-            objective = objective + sc.weight * ca.sum1(tv)
-
-            self.layouts.append(
-                ScenarioLayout(
-                    sc,
-                    si,
-                    tf_sl,
-                    x_sl,
-                    xc_sl,
-                    u_sls,
-                    n_blocks,
-                    d_sl,
-                    p_sl,
-                    b_sl,
-                    pnames,
-                    [c.name for c in bnd],
-                    frac,
-                    cum,
-                )
-            )
+            Ps = ca.vertcat(Ps, self.derived(D, Ps))  # derived quantities: once, not per node
+            W = ca.reshape(P[offsets[1 + si] : offsets[2 + si]], self.nw, data_times[si].size)
+            lay, terms = self._scenario(si, sc, V, G, D, Ps, W)
+            self.layouts.append(lay)
+            term_values.append(terms)
+            objective = objective + sc.weight * ca.sum1(terms)
 
         # design constraints, once
         dcon = [c for c in pb.constraints if c.kind == "design"]
-        self.design_constraint_slice = slice(len(G), len(G))
         if dcon:
-            e = ca.vertcat(*[c.expr for c in dcon])
-            sc_d = np.concatenate([c.scale for c in dcon])
-            fd = ca.Function("design_constraints", [pb.syms("design"), pb.parameter_syms()], [e])
-            P0 = P[: self.np_]
-            g_parts.append(fd(Dphys, ca.vertcat(P0, self.derived(Dphys, P0))) / ca.DM(sc_d))
-            gsc.append(sc_d)
-            lbg.append(np.concatenate([c.lb for c in dcon]) / sc_d)
-            ubg.append(np.concatenate([c.ub for c in dcon]) / sc_d)
-            self.design_constraint_slice = G.add(
+            fd = ca.Function(
                 "design_constraints",
-                np.concatenate([[c.name] * c.size for c in dcon]),
-                None,
-                np.nan,
-                int(sc_d.size),
+                [pb.syms("design"), pb.parameter_syms()],
+                [ca.vertcat(*[c.expr for c in dcon])],
+            )
+            P0 = P[: self.np_]
+            G.add_constraints(
+                fd(D, ca.vertcat(P0, self.derived(D, P0))), dcon, "design_constraints", None
             )
         self.design_constraints = dcon
 
-        self.w = ca.vertcat(*w_parts)
-        self.g = ca.vertcat(*g_parts) if g_parts else ca.MX(0, 1)
+        self.w, self.lbw, self.ubw, self.w_scale = V.finish()
+        self.g, self.lbg, self.ubg, self.g_scale = G.finish()
         self.f_obj = objective
-        self.lbw, self.ubw = np.concatenate(lbw), np.concatenate(ubw)
-        self.lbg = np.concatenate(lbg) if lbg else np.zeros(0)
-        self.ubg = np.concatenate(ubg) if ubg else np.zeros(0)
-        self.g_scale = np.concatenate(gsc) if gsc else np.zeros(0)
-        self.variables, self.constraints = V, G
+        self.variables, self.constraints = V.table, G.table
         self.term_function = ca.Function("terms", [self.w, P], term_values)
-        self.w_scale = self._variable_scales()
+
+    def _scenario(
+        self, si: int, sc: Scenario, V: _Collector, G: _Collector, D: ca.MX, Ps: ca.MX, W: ca.MX
+    ) -> tuple[ScenarioLayout, ca.MX]:
+        """One scenario's variables, defects, path and boundary constraints, and cost terms."""
+        pb, tr = self.problem, self.transcription
+        nx, nc, N = self.nx, tr.n_interior, sc.N
+        names = [v.name for v in self.states]
+        frac = sc.interval_fractions()
+        cum = np.concatenate([[0.0], np.cumsum(frac)])
+        cum[-1] = 1.0
+        grid = sc.t0 + (sc.tf - sc.t0) * cum  # at the guess of tf when it is free
+        # final time
+        tf_sl, T = None, ca.MX(sc.tf)
+        if sc.free_tf:
+            Tv = ca.MX.sym(f"tf_{sc.name}")
+            tf_sl = V.add(
+                Tv,
+                sc.tf_bounds[0],
+                sc.tf_bounds[1],
+                max(abs(sc.tf), 1e-9),
+                "final_time",
+                "tf",
+                sc.name,
+                np.nan,
+            )
+            T = Tv * max(abs(sc.tf), 1e-9)
+        # grid states (initial and final values fixed by their bounds) and interior states
+        lo, hi = self._state_bounds(sc)
+        lb_x, ub_x = np.tile(lo, (N + 1, 1)).T, np.tile(hi, (N + 1, 1)).T
+        for key, col in (("initial", 0), ("final", N)):
+            for n, v in getattr(sc, key).items():
+                lb_x[names.index(n), col] = ub_x[names.index(n), col] = float(v)
+        Xs = ca.MX.sym(f"X_{sc.name}", nx, N + 1)
+        x_sl = V.add(
+            Xs,
+            lb_x.ravel(order="F"),
+            ub_x.ravel(order="F"),
+            np.tile(self.x_scale, N + 1),
+            "states",
+            np.tile(names, N + 1),
+            sc.name,
+            np.repeat(grid, nx),
+        )
+        Xcs = ca.MX.sym(f"Xc_{sc.name}", nx, nc * N)
+        t_int = (grid[:-1, None] + np.diff(grid)[:, None] * tr.interior_taus[None, :]).ravel()
+        xc_sl = V.add(
+            Xcs,
+            np.tile(lo, nc * N),
+            np.tile(hi, nc * N),
+            np.tile(self.x_scale, nc * N),
+            "interior",
+            np.tile(names, nc * N),
+            sc.name,
+            np.repeat(t_int, nx),
+        )
+        # controls, each with its own hold
+        u_rows, u_sls, n_blocks = [], [], []
+        for cv in self.controls:
+            nb = math.ceil(N / cv.hold)
+            Uj = ca.MX.sym(f"U_{cv.name}_{sc.name}", 1, nb)
+            clo, chi = sc.bounds.get(cv.name, (cv.lb, cv.ub))
+            u_sls.append(
+                V.add(
+                    Uj,
+                    clo,
+                    chi,
+                    cv.scale,
+                    "controls",
+                    cv.name,
+                    sc.name,
+                    grid[np.arange(nb) * cv.hold],
+                )
+            )
+            n_blocks.append(nb)
+            u_rows.append(Uj[:, (np.arange(N) // cv.hold).tolist()] * cv.scale)
+        U = ca.vertcat(*u_rows) if u_rows else ca.MX(0, N)
+
+        # defects and quadrature, mapped over the intervals
+        Xp = Xs * ca.repmat(ca.DM(self.x_scale), 1, N + 1)
+        Xcp = Xcs * ca.repmat(ca.DM(self.x_scale), 1, nc * N) if nc else ca.MX(nx, 0)
+        n_int = len(tr.data_taus) * N
+        t0row = sc.t0 + (T - sc.t0) * ca.DM(cum[:-1]).T
+        hrow = (T - sc.t0) * ca.DM(frac).T
+        defect, quad = self.interval.map(N)(
+            Xp[:, :N], Xp[:, 1:], Xcp, U, D, Ps, W[:, :n_int], t0row, hrow
+        )
+        dscale = np.tile(self.x_scale, (nc + 1) * N)
+        t_def = grid[:-1, None] + np.diff(grid)[:, None] * tr.defect_taus[None, :]
+        d_sl = G.add(
+            ca.vec(defect) / ca.DM(dscale),
+            0.0,
+            0.0,
+            dscale,
+            "defects",
+            np.tile(names, (nc + 1) * N),
+            sc.name,
+            np.repeat(t_def, nx, axis=1).ravel(),
+            scaled=True,
+        )
+
+        # path constraints at the grid points (and interior points if asked)
+        path = [c for c in pb.constraints if c.kind == "path" and self._applies(c, sc)]
+        p_start = len(G.table)
+        if path:
+            fp = ca.Function("path", self._model_args, [ca.vertcat(*[c.expr for c in path])])
+            node_u = U[:, np.minimum(np.arange(N + 1), N - 1).tolist()]
+            t_nodes = sc.t0 + (T - sc.t0) * ca.DM(cum).T
+            val = fp.map(N + 1)(Xp, node_u, D, Ps, W[:, n_int : n_int + N + 1], t_nodes)
+            G.add_constraints(val, path, "path", sc.name, grid)
+            if self.path_at_interior and nc:
+                t_rel = (cum[:-1, None] + frac[:, None] * tr.interior_taus[None, :]).ravel()
+                uc = U[:, np.repeat(np.arange(N), nc).tolist()]
+                val = fp.map(N * nc)(
+                    Xcp, uc, D, Ps, W[:, n_int + N + 1 :], sc.t0 + (T - sc.t0) * ca.DM(t_rel).T
+                )
+                G.add_constraints(val, path, "path", sc.name, t_int)
+        p_sl = slice(p_start, len(G.table))
+
+        # boundary constraints and Mayer terms
+        x0, xf = Xp[:, 0], Xp[:, N]
+        bnd = [c for c in pb.constraints if c.kind == "boundary" and self._applies(c, sc)]
+        b_start = len(G.table)
+        if bnd:
+            fb = ca.Function("boundary", self._end_args, [ca.vertcat(*[c.expr for c in bnd])])
+            G.add_constraints(fb(x0, xf, D, Ps, T), bnd, "boundary", sc.name)
+        b_sl = slice(b_start, len(G.table))
+
+        # cost terms of this scenario (term weight applied, scenario weight not)
+        qsum = ca.sum2(quad) if self.lagrange_terms else ca.MX(0, 1)
+        terms = [
+            c.weight * qsum[k] if self._applies(c, sc) else ca.MX(0)
+            for k, c in enumerate(self.lagrange_terms)
+        ]
+        for c in self.mayer_terms:
+            fm = ca.Function("mayer", self._end_args, [c.expr])
+            terms.append(c.weight * fm(x0, xf, D, Ps, T) if self._applies(c, sc) else ca.MX(0))
+        lay = ScenarioLayout(
+            sc,
+            si,
+            tf_sl,
+            x_sl,
+            xc_sl,
+            u_sls,
+            n_blocks,
+            d_sl,
+            p_sl,
+            b_sl,
+            [c.name for c in path],
+            [c.name for c in bnd],
+            frac,
+            cum,
+        )
+        return lay, ca.vertcat(*terms)
 
     def _state_bounds(self, sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
         lo = np.array([sc.bounds.get(v.name, (v.lb, v.ub))[0] for v in self.states], float)
@@ -430,51 +465,6 @@ class TranscribedNLP:
             if self.nw
             else np.zeros((0, len(t)))
         )
-
-    def _add_path(
-        self, W_path, sc, path, G, g_parts, lbg, ubg, gsc, Xp, Xcp, U, Dphys, Ps, T, cum, frac, grid
-    ) -> None:
-        tr, N = self.transcription, sc.N
-        args = self._model_args
-        e = ca.vertcat(*[c.expr for c in path])
-        scale = np.concatenate([c.scale for c in path])
-        fp = ca.Function("path", args, [e / ca.DM(scale)])
-        comp = np.concatenate([[c.name] * c.size for c in path])
-        npth = int(scale.size)
-        lo = np.concatenate([c.lb for c in path]) / scale
-        hi = np.concatenate([c.ub for c in path]) / scale
-        node_u = U[:, np.minimum(np.arange(N + 1), N - 1).tolist()]
-        t_nodes = sc.t0 + (T - sc.t0) * ca.DM(cum).T
-        val = fp.map(N + 1)(Xp, node_u, Dphys, Ps, W_path[:, : N + 1], t_nodes)
-        g_parts.append(ca.vec(val))
-        G.add("path", np.tile(comp, N + 1), sc.name, np.repeat(grid, npth))
-        gsc.append(np.tile(scale, N + 1))
-        lbg.append(np.tile(lo, N + 1))
-        ubg.append(np.tile(hi, N + 1))
-        nc = tr.n_interior
-        if self.path_at_interior and nc:
-            t_rel = (cum[:-1, None] + frac[:, None] * tr.interior_taus[None, :]).ravel()
-            t_int = sc.t0 + (sc.tf - sc.t0) * t_rel
-            uc = U[:, np.repeat(np.arange(N), nc).tolist()]
-            tint = sc.t0 + (T - sc.t0) * ca.DM(t_rel).T
-            val = fp.map(N * nc)(Xcp, uc, Dphys, Ps, W_path[:, N + 1 :], tint)
-            g_parts.append(ca.vec(val))
-            G.add("path", np.tile(comp, N * nc), sc.name, np.repeat(t_int, npth))
-            gsc.append(np.tile(scale, N * nc))
-            lbg.append(np.tile(lo, N * nc))
-            ubg.append(np.tile(hi, N * nc))
-
-    def _variable_scales(self) -> np.ndarray:
-        s = np.ones(self.w.numel())
-        s[: self.nd] = self.d_scale[self.design_perm]
-        for lay in self.layouts:
-            if lay.tf is not None:
-                s[lay.tf] = max(abs(lay.scenario.tf), 1e-9)
-            s[lay.X] = np.tile(self.x_scale, lay.N + 1)
-            s[lay.Xc] = np.tile(self.x_scale, (lay.Xc.stop - lay.Xc.start) // max(self.nx, 1))
-            for j, sl in enumerate(lay.U):
-                s[sl] = self.controls[j].scale
-        return s
 
     # ---- numeric helpers -------------------------------------------------------------
     def parameter_vector(
