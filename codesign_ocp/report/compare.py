@@ -56,6 +56,8 @@ class Run:
 
 def parse_run(text: str) -> Run:
     """`name` or `name:key=value,key=value` (values read as YAML: numbers, booleans, strings)."""
+    from ..io.loader import YamlLoader  # YAML 1.2 numbers: 1e3 is a float
+
     name, _, rest = str(text).strip().partition(":")
     if not name.isidentifier():
         raise InputError(f"{text!r}: expected a strategy name, optionally followed by "
@@ -66,7 +68,7 @@ def parse_run(text: str) -> Run:
         if not eq or not key.strip().isidentifier():
             raise InputError(f"{text!r}: option {part!r} is not key=value",
                              location="--strategies")
-        opts.append((key.strip(), yaml.safe_load(value.strip())))
+        opts.append((key.strip(), yaml.load(value.strip(), Loader=YamlLoader)))
     return Run(name, tuple(opts))
 
 

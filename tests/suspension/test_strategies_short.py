@@ -1,0 +1,75 @@
+"""Every registered strategy on short.yaml, and the orderings that co-design theory predicts."""
+
+from __future__ import annotations
+
+import pytest
+from suspension_helpers import HORIZONS, mpc_costs
+
+from codesign_ocp.report import compare
+from codesign_ocp.strategies import STRATEGIES
+
+REL = 1e-6  # round-off allowance of an ordering
+
+
+def J(outcomes: dict[str, compare.Outcome], label: str) -> float:
+    oc = outcomes[label]
+    assert oc.result is not None, f"{label} raised: {oc.error}"
+    return oc.result.objective
+
+
+def test_every_registered_strategy_runs_and_succeeds(short_outcomes):
+    assert {oc.run.strategy for oc in short_outcomes.values()} == set(STRATEGIES)
+    for label, oc in short_outcomes.items():
+        assert oc.result is not None, f"{label} raised: {oc.error}"
+        assert oc.result.success, f"{label}: {oc.result.status}"
+        assert oc.result.solution.max_violation < 1e-6, label
+
+
+def test_partial_strategies_improve_on_each_other(short_outcomes):
+    """J_simultaneous ≤ J_iterative ≤ J_sequential ≤ J_passive, each strictly on this problem."""
+    Jp, Js, Ji, Jsim = (
+        J(short_outcomes, s) for s in ("passive", "sequential", "iterative", "simultaneous")
+    )
+    assert Jsim <= Ji * (1 + REL) and Ji < Js < Jp
+
+
+def test_sequential_keeps_the_passive_plant(short_outcomes):
+    p = short_outcomes["passive"].result.design
+    s = short_outcomes["sequential"].result.design
+    assert s == pytest.approx(p, rel=1e-9)
+
+
+@pytest.mark.parametrize("nested", ["nested", "nested_qp"])
+def test_nested_reaches_the_simultaneous_optimum(short_outcomes, nested):
+    """An exactly solved nested problem has the simultaneous optimum (SPEC §1)."""
+    if nested not in short_outcomes:
+        pytest.skip(f"{nested} is not registered")
+    Jn, Jsim = J(short_outcomes, nested), J(short_outcomes, "simultaneous")
+    assert Jsim <= Jn * (1 + REL)
+    assert Jn == pytest.approx(Jsim, rel=5e-3)
+
+
+def test_simultaneous_is_best(short_outcomes):
+    Jsim = J(short_outcomes, "simultaneous")
+    for label in short_outcomes:
+        assert Jsim <= J(short_outcomes, label) * (1 + REL), label
+
+
+def test_mpc_improves_with_its_horizon(short_outcomes):
+    """J_MPC falls as the horizon grows and stays above the whole-run optimum (here after one
+    outer iteration from the passive plant, see suspension_helpers.FAST_OPTIONS)."""
+    if "nested_mpc" not in STRATEGIES:
+        pytest.skip("nested_mpc is not registered")
+    hs, costs = zip(*mpc_costs(short_outcomes))
+    assert hs == HORIZONS
+    assert all(b <= a * (1 + REL) for a, b in zip(costs, costs[1:])), costs
+    assert min(costs) >= J(short_outcomes, "simultaneous") * (1 - REL)
+
+
+def test_compare_orderings_agree(short_outcomes):
+    """compare.orderings reports every check above as holding."""
+    problem = next(iter(short_outcomes.values())).result.solution.nlp.problem
+    pub = {"source": "", "objective": {}, "design": {}, "derived": {}}
+    entries = [compare.entry(oc, problem, pub) for oc in short_outcomes.values()]
+    checks = compare.orderings(entries)
+    assert checks and all(c["holds"] for c in checks), [c for c in checks if not c["holds"]]
