@@ -1,0 +1,53 @@
+"""thesis.yaml against the thesis (SPEC §1: Tables 2.3, 2.5, 2.6). Slow: `pytest -m slow`."""
+
+from __future__ import annotations
+
+import pytest
+from suspension_helpers import THESIS, all_runs, mpc_costs
+
+from codesign_ocp.io import load_config, load_problem
+from codesign_ocp.report import compare
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def thesis_outcomes() -> dict[str, compare.Outcome]:
+    spec = load_problem(THESIS)
+    return {oc.run.label: oc for oc in compare.run_all(spec, all_runs(fast=False))}
+
+
+def J(outcomes, label: str) -> float:
+    oc = outcomes[label]
+    assert oc.result is not None, f"{label} raised: {oc.error}"
+    return oc.result.objective
+
+
+@pytest.mark.parametrize("strategy", ["passive", "sequential", "simultaneous"])
+def test_within_half_a_percent_of_the_thesis(thesis_outcomes, strategy):
+    published = compare.published(load_config(THESIS))["objective"][strategy]
+    assert J(thesis_outcomes, strategy) == pytest.approx(published, rel=5e-3)
+
+
+def test_orderings(thesis_outcomes):
+    Jp, Js, Ji, Jsim = (
+        J(thesis_outcomes, s) for s in ("passive", "sequential", "iterative", "simultaneous")
+    )
+    assert Jsim <= Ji <= Js <= Jp
+    for label in thesis_outcomes:
+        assert Jsim <= J(thesis_outcomes, label) * (1 + 1e-6), label
+
+
+@pytest.mark.parametrize("nested", ["nested", "nested_qp"])
+def test_nested_equals_simultaneous(thesis_outcomes, nested):
+    if nested not in thesis_outcomes:
+        pytest.skip(f"{nested} is not registered")
+    assert J(thesis_outcomes, nested) == pytest.approx(J(thesis_outcomes, "simultaneous"), rel=5e-3)
+
+
+def test_mpc_decreasing_in_its_horizon(thesis_outcomes):
+    costs = [c for _, c in mpc_costs(thesis_outcomes)]
+    if not costs:
+        pytest.skip("nested_mpc is not registered")
+    assert all(b <= a for a, b in zip(costs, costs[1:])), costs
+    assert min(costs) >= J(thesis_outcomes, "simultaneous")
