@@ -75,7 +75,8 @@ def parse_run(text: str) -> Run:
 def published(config: Mapping[str, Any]) -> dict[str, Any]:
     """Published values of the file: `model.options.published`, plus `reference` for its strategy.
 
-    Returns {"source": str, "objective": {label: J}, "design": {label: {...}}, "derived": {...}}.
+    Returns {"source": str, "objective": {label: J}, "design": {label: {...}}, "derived": {...},
+    "notes": [str]} (the notes are printed on the page, to read the comparison by).
     """
     model = config.get("model") or {}
     pub = dict((model.get("options") or {}).get("published") or {})
@@ -84,6 +85,7 @@ def published(config: Mapping[str, Any]) -> dict[str, Any]:
         "objective": {str(k): float(v) for k, v in (pub.get("objective") or {}).items()},
         "design": {str(k): dict(v) for k, v in (pub.get("design") or {}).items()},
         "derived": {str(k): dict(v) for k, v in (pub.get("derived") or {}).items()},
+        "notes": [str(n) for n in (pub.get("notes") or [])],
     }
     ref = config.get("reference") or {}
     strategy = (config.get("strategy") or {}).get("name", "simultaneous")
@@ -372,6 +374,8 @@ def markdown(comp: Mapping[str, Any], figures: Sequence[str] = (), fig_dir: str 
                  f"{100 * c['relative_difference']:+.3f} %", "yes" if c["holds"] else "**no**"]
                 for c in comp["orderings"]]
         lines += _table(["expected", "left", "right", "difference", "holds"], rows) + [""]
+    if pub.get("notes"):
+        lines += ["## Notes", ""] + [f"- {n}" for n in pub["notes"]] + [""]
     lines += _resimulation_section(comp)
     lines += _design_section(comp)
     if figures:

@@ -40,6 +40,22 @@ model:
         simultaneous: {d: 0.0143, D: 0.1288, p: 0.050, Na: 4.2587, D0: 0.0072, Dp: 0.0356, Ds: 0.17}
       derived:                       # eq. (2.10), passive = sequential plant
         sequential: {ks: 3.86e4, cs: 2.30e3}
+      notes:
+        - "The cost sees the plant only through ks, cs and the active constraints (g8, g9 and the
+          ramp's rattle space), so the optimal xp is not unique: compare ks and cs, not xp. The
+          thesis's ks and cs of the passive plant (eq. 2.10: 3.86e4 N/m, 2.30e3 N s/m) are ours;
+          its printed plants (Tables 2.1, 2.4, four digits) do not reproduce them: by SPEC §2's
+          formulas they give ks = 1.48e5 and 4.41e4 N/m and violate g7 (shear at solid height)."
+        - "Transcription: the trapezoidal rule at 1000 Hz, as the thesis's own QP; the thesis's
+          J come from MATLAB (active set for passive, sequential, simultaneous; interior point
+          for nested). Our passive, sequential and simultaneous J are within 0.2 % of them."
+        - "In theory an exactly solved nested problem has the simultaneous optimum (SPEC §1):
+          ours does; the thesis's nested J (2.9030) is 4 % above its simultaneous J, a gap that
+          comes from its solvers. nested_qp condenses the inner problem into a QP (2.17)-(2.39)."
+        - "nested_mpc: the inner loop is a receding-horizon MPC that sees only the next H of road;
+          the outer search minimizes the closed-loop cost of the full run (Table 2.6)."
+        - "The iterative strategy (alternating plant-only and control-only solves) is not in the
+          thesis; it stops well above the simultaneous optimum, as coupled problems do."
 
 parameters:
   tf: 1.0          # horizon [s] (thesis: 1 s)
