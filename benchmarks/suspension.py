@@ -1,0 +1,274 @@
+"""Time of every co-design strategy on thesis.yaml, beside a single-shooting fmincon-style baseline.
+
+The baseline is the simultaneous problem written as a MATLAB user of fmincon would: SLSQP (an
+active-set SQP, like fmincon's `sqp`) over the 7 plant variables and the 200 held inputs, each
+evaluation simulating both roads with a fixed-step RK4 at 1000 Hz (u held over 10 steps, the
+road velocity from its cubic spline at the RK4 sub-steps), the cost by the trapezoidal rule on
+the samples, the state constraints as their maxima over the samples (one row per limit and road)
+and the nine plant constraints; gradients by forward differences with fmincon's step,
+sqrt(eps) max(|x|, 1) on variables scaled to [0, 1] (plant) and [-1, 1] (inputs). The 208
+simulations of one gradient are run as one batch (numpy over the batch), the equivalent of
+fmincon's `UseParallel` without its overhead (about 2 ms a simulation, like a JIT-compiled MATLAB
+loop); one simulation alone takes about 0.3 s in numpy, and that time multiplied by the
+simulations used is reported as the cost of an unbatched loop. Nothing else is given to it.
+
+    python benchmarks/suspension.py [--strategies S ...] [--baseline-maxiter 400]
+        [--baseline-max-s 1800] [--skip-baseline]
+
+Writes benchmarks/results/suspension.json: per strategy J, status, iterations, time (set-up
+included) and solve time; the baseline's J, iterations, evaluations, time and status; the ratio
+of the baseline's time to the simultaneous strategy's; and both optima evaluated by the
+baseline's own RK4 objective (equal footing for "equal or better J").
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import minimize
+
+from codesign_ocp.atomic import write_json
+from codesign_ocp.io import load_problem
+from codesign_ocp.models import suspension as q
+from codesign_ocp.models.suspension_problem import DAMPER_LIMITS, XI3_LIMITS, Road
+from codesign_ocp.report import compare
+from codesign_ocp.strategies import STRATEGIES
+
+ROOT = Path(__file__).resolve().parents[1]
+THESIS = ROOT / "problems" / "suspension" / "thesis.yaml"
+RESULTS = ROOT / "benchmarks" / "results" / "suspension.json"
+FD_STEP = float(np.sqrt(np.finfo(float).eps))  # fmincon's forward-difference step
+C = q.DEFAULT_CONSTANTS
+XI3_SCALE = 0.05  # ξ3 limits are compared in units of a typical stroke (as the NLP does)
+
+
+class ShootingBaseline:
+    """Single shooting: z = [plant scaled to [0, 1] (7), inputs / u_max (one block per road)]."""
+
+    def __init__(self, roads: list[Road], tf: float, rate_hz: float, hold: int, u_max: float):
+        self.roads, self.hold, self.u_max = roads, hold, u_max
+        self.N = int(round(tf * rate_hz))
+        self.h = tf / self.N
+        self.nu = -(-self.N // hold)
+        t = np.linspace(0.0, tf, self.N + 1)
+        self.z0 = {r.name: r.velocity()(t) for r in roads}
+        self.z0_mid = {r.name: r.velocity()(t[:-1] + self.h / 2) for r in roads}
+        self.lo, self.hi = np.array(q.PLANT_LOWER), np.array(q.PLANT_UPPER)
+        self.n = 7 + self.nu * len(roads)
+        self.evaluations = 0
+        self._values: dict[bytes, tuple[float, np.ndarray]] = {}
+        self._grads: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    def z_of(self, xp: np.ndarray, inputs: dict[str, np.ndarray]) -> np.ndarray:
+        """The scaled vector of a plant and its inputs per road."""
+        u = [np.asarray(inputs[r.name], float)[:: self.hold][: self.nu] for r in self.roads]
+        return np.concatenate([(np.asarray(xp) - self.lo) / (self.hi - self.lo),
+                               *[ui / self.u_max for ui in u]])
+
+    def evaluate(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Costs (B,) and constraints (B, m), feasible when ≥ 0, of a batch Z (B, n)."""
+        Z = np.atleast_2d(Z)
+        self.evaluations += Z.shape[0]
+        xp = (self.lo + Z[:, :7] * (self.hi - self.lo)).T  # (7, B)
+        der = q.derived(xp, C)
+        ks, cs = der["ks"], der["cs"]
+        limits = q.state_constraint_bounds(xp, C)
+        g = q.plant_constraints(xp, C)
+        scale = {"g3_buckling": C.L0max, "g4_free_length": C.L0max, "g5_outer_diameter": C.DoMax,
+                 "g6_spring_damper_interference": C.DoMax, "g8_damper_stroke": C.L0max,
+                 "g9_damper_length": C.L0max}
+        cons = [-np.asarray(v) / scale.get(n, 1.0) for n, v in g.items()]
+        J = np.zeros(Z.shape[0])
+        for i, road in enumerate(self.roads):
+            U = self.u_max * Z[:, 7 + i * self.nu: 7 + (i + 1) * self.nu]
+            X, acc = self.rk4(U, road.name, ks, cs)
+            u_nodes = np.repeat(U, self.hold, axis=1)[:, : self.N]
+            u_nodes = np.concatenate([u_nodes, u_nodes[:, -1:]], axis=1)
+            L = C.r1 * X[:, 0] ** 2 + C.r2 * acc**2 + C.r3 * u_nodes**2
+            J += road.weight * self.h * (L.sum(axis=1) - 0.5 * (L[:, 0] + L[:, -1]))
+            for n in XI3_LIMITS[road.kind]:
+                cons.append((limits[n] - X[:, 2].max(axis=1)) / XI3_SCALE)
+            dv = np.abs(X[:, 3] - X[:, 1]).max(axis=1)
+            for n in DAMPER_LIMITS:
+                cons.append(1.0 - dv / limits[n])
+        return J, np.column_stack(np.broadcast_arrays(*cons))
+
+    def rk4(self, U: np.ndarray, road: str, ks: np.ndarray, cs: np.ndarray):
+        """States (B, 4, N + 1) and sprung-mass accelerations (B, N + 1) by RK4 at the grid."""
+        B, h = U.shape[0], self.h
+        z, zm = self.z0[road], self.z0_mid[road]
+        x = np.zeros((4, B))
+        X = np.zeros((B, 4, self.N + 1))
+        acc = np.zeros((B, self.N + 1))
+        for k in range(self.N):
+            u = U[:, k // self.hold]
+            k1 = q.dynamics(x, u, z[k], ks, cs, C)
+            acc[:, k] = k1[3]
+            k2 = q.dynamics(x + 0.5 * h * k1, u, zm[k], ks, cs, C)
+            k3 = q.dynamics(x + 0.5 * h * k2, u, zm[k], ks, cs, C)
+            k4 = q.dynamics(x + h * k3, u, z[k + 1], ks, cs, C)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            X[:, :, k + 1] = x.T
+        acc[:, -1] = q.dynamics(x, U[:, -1], z[-1], ks, cs, C)[3]
+        return X, acc
+
+    def _value(self, z: np.ndarray) -> tuple[float, np.ndarray]:
+        """J and the constraints at z (the last point is cached: SLSQP asks for both)."""
+        key = z.tobytes()
+        if key not in self._values:
+            J, c = self.evaluate(z)
+            self._values = {key: (float(J[0]), c[0])}
+        return self._values[key]
+
+    def _gradient(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gradient of J and Jacobian (m, n) of the constraints by forward differences."""
+        key = z.tobytes()
+        if key not in self._grads:
+            J0, c0 = self._value(z)
+            steps = FD_STEP * np.maximum(np.abs(z), 1.0)
+            steps = np.where(z + steps > self._ub, -steps, steps)  # stay inside the bounds
+            J, c = self.evaluate(z + np.diag(steps))
+            self._grads = {key: ((J - J0) / steps, ((c - c0) / steps[:, None]).T)}
+        return self._grads[key]
+
+    def solve(self, z0: np.ndarray, maxiter: int, max_s: float) -> dict:
+        """SLSQP from z0 with forward-difference gradients; stops at maxiter or after max_s."""
+        self._lb = np.r_[np.zeros(7), -np.ones(self.n - 7)]
+        self._ub = np.r_[np.ones(7), np.ones(self.n - 7)]
+        t0 = time.perf_counter()
+        history = []
+
+        def stop(intermediate_result):
+            history.append((time.perf_counter() - t0, float(intermediate_result.fun)))
+            if time.perf_counter() - t0 > max_s:
+                raise StopIteration
+
+        res = minimize(
+            lambda z: self._value(z)[0],
+            z0,
+            jac=lambda z: self._gradient(z)[0],
+            method="SLSQP",
+            bounds=list(zip(self._lb, self._ub)),
+            constraints=[{"type": "ineq", "fun": lambda z: self._value(z)[1],
+                          "jac": lambda z: self._gradient(z)[1]}],
+            options={"maxiter": maxiter, "ftol": 1e-9},
+            callback=stop,
+        )
+        elapsed = time.perf_counter() - t0
+        J, c = self.evaluate(res.x)
+        return {"J": float(J[0]), "max_violation": float(max(0.0, -c.min())),
+                "success": bool(res.success), "status": str(res.message),
+                "iterations": int(res.nit), "simulations": self.evaluations,
+                "time_s": elapsed, "z": res.x, "history": history}
+
+
+def strategy_times(spec, labels: list[str] | None) -> dict:
+    pub = compare.published(spec.config)
+    runs = ([compare.parse_run(s) for s in labels] if labels
+            else compare.default_runs(list(STRATEGIES), pub["objective"]))
+    out = {}
+    for oc in compare.run_all(spec, runs, on_done=lambda oc: print(
+            f"  {oc.run.label:<28} " + (f"J = {oc.result.objective:.6g}, {oc.wall_s:.1f} s"
+                                       if oc.result else f"failed: {oc.error}"), flush=True)):
+        e = compare.entry(oc, spec.problem, pub)
+        e.pop("stages", None)
+        out[oc.run.label] = {**{k: e.get(k) for k in (
+            "objective", "published_objective", "relative_difference", "status", "success",
+            "iterations", "time_s", "solve_time_s")}, "design": e.get("design"),
+            "derived": {k: e["derived"][k] for k in ("ks", "cs") if k in e.get("derived", {})}}
+        out[oc.run.label]["solution"] = oc.result.solution if oc.result else None
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--strategies", nargs="+", help="default: every registered strategy")
+    ap.add_argument("--baseline-maxiter", type=int, default=400)
+    ap.add_argument("--baseline-max-s", type=float, default=1800.0)
+    ap.add_argument("--skip-baseline", action="store_true")
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    args = ap.parse_args(argv)
+
+    spec = load_problem(THESIS)
+    print(f"strategies on {THESIS.relative_to(ROOT)}", flush=True)
+    t = time.perf_counter()
+    strategies = strategy_times(spec, args.strategies)
+    total = time.perf_counter() - t
+    result: dict = {
+        "command": "python benchmarks/suspension.py " + " ".join(argv or sys.argv[1:]),
+        "problem": str(THESIS.relative_to(ROOT)),
+        "machine": {"python": platform.python_version(), "processor": platform.processor(),
+                    "created": time.strftime("%Y-%m-%d %H:%M:%S %Z")},
+        "strategies_total_s": total,
+        "strategies": {k: {kk: vv for kk, vv in v.items() if kk != "solution"}
+                       for k, v in strategies.items()},
+    }
+    sim = strategies.get("simultaneous")
+    if not args.skip_baseline:
+        from codesign_ocp.models.suspension_problem import config_from_file
+
+        cfg = config_from_file(spec.config)
+        base = ShootingBaseline(cfg.roads, cfg.tf, cfg.rate_hz, cfg.hold, cfg.u_max)
+        x0 = np.array([v.init for v in spec.problem.designs])
+        z0 = base.z_of(x0, {r.name: np.zeros(base.N) for r in cfg.roads})
+        print(f"single-shooting SLSQP baseline, {base.n} variables "
+              f"(at most {args.baseline_maxiter} iterations, {args.baseline_max_s:g} s)",
+              flush=True)
+        t = time.perf_counter()
+        for _ in range(10):  # one simulation at a time, as an unbatched FD loop would run them
+            base.evaluate(z0)
+        per_sim = (time.perf_counter() - t) / 10
+        base.evaluations = 0
+        b = base.solve(z0, args.baseline_maxiter, args.baseline_max_s)
+        print(f"  J = {b['J']:.6g} after {b['iterations']} iterations, {b['time_s']:.1f} s: "
+              f"{b['status']}", flush=True)
+        entry = {k: v for k, v in b.items() if k not in ("z", "history")}
+        entry["time_per_single_simulation_s"] = per_sim
+        entry["time_unbatched_estimate_s"] = per_sim * b["simulations"]
+        entry["history"] = b["history"][:: max(1, len(b["history"]) // 50)]
+        entry["method"] = ("scipy SLSQP, fixed-step RK4 at the grid rate, forward differences "
+                           "(step sqrt(eps) max(|z|, 1)), state constraints as maxima over the "
+                           "samples, start: mid-range plant, zero inputs")
+        xpb = base.lo + b["z"][:7] * (base.hi - base.lo)
+        entry["design"] = dict(zip(q.PLANT_NAMES, map(float, xpb)))
+        dq = q.derived(xpb, C)
+        entry["derived"] = {"ks": float(dq["ks"]), "cs": float(dq["cs"])}
+        result["baseline"] = entry
+        if sim and sim["solution"] is not None:
+            sol = sim["solution"]
+            xp = np.array([sol.design[n] for n in q.PLANT_NAMES])
+            zs = base.z_of(xp, {r: tr.controls["u"] for r, tr in sol.scenarios.items()})
+            Js, cs_ = base.evaluate(zs)
+            result["simultaneous_in_baseline_objective"] = {
+                "J": float(Js[0]), "max_violation": float(max(0.0, -cs_.min())),
+                "note": "the simultaneous optimum's plant and inputs through the baseline's RK4 "
+                        "objective and constraints",
+            }
+            result["ratio"] = {
+                "baseline_time_over_simultaneous_time": b["time_s"] / sim["time_s"],
+                "baseline_time_over_simultaneous_solve_time": b["time_s"] / sim["solve_time_s"],
+                "unbatched_baseline_estimate_over_simultaneous_time":
+                    entry["time_unbatched_estimate_s"] / sim["time_s"],
+                "J_baseline_minus_J_simultaneous_rk4": b["J"] - float(Js[0]),
+            }
+            print(f"  simultaneous through the baseline's objective: J = {Js[0]:.6g}; time "
+                  f"ratio {result['ratio']['baseline_time_over_simultaneous_time']:.0f}x",
+                  flush=True)
+    write_json(args.out, compare_jsonable(result))
+    print(f"written {args.out}")
+    return 0
+
+
+def compare_jsonable(d):
+    from codesign_ocp.report.run_folder import jsonable
+
+    return jsonable(d)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
