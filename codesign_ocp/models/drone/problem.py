@@ -1,0 +1,392 @@
+"""The tethered-drone co-design Problem (SPEC §3.3–§3.4): plant xp = [xsmax, r], control
+xc = [KINT, KPROP, XI, XII], the closed loop of drone, tether and winch-spring station.
+
+Two tether models for the NLP:
+
+- ``quasi_static`` (default): the tether is in static equilibrium at every instant (its axial
+  modes, near 10³ rad/s, are two orders faster than the drone and the winch). The end forces
+  are closed expressions of the drone position and the free length: the elastic catenary's two
+  unknowns (horizontal tension H, vertical tension VA at the base) by a fixed number of Newton
+  steps from the inextensible catenary (or the straight stretched tether), inside the
+  expression, so the NLP has no stiff mode and no extra unknowns. With
+  ``chain_newton_steps`` > 0 the forces are those of the ``segments``-segment lumped chain in
+  static equilibrium, by Newton steps on its 2 (Ns - 1) node equations from the catenary's
+  material points (0: the catenary itself, the chain's limit of many segments).
+- ``dynamic``: the lumped-mass tether of the validation model, 4 (Ns - 1) node states (stiff).
+
+The initial state is the static equilibrium of the loop at the first waypoint (SPEC §3.3), as
+boundary constraints of the design: when the design changes, the start stays at rest.
+All switches are smoothed with one NLP parameter ``sharpness`` (continuation without rebuild).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ...problem import Problem
+from . import station, tether
+from .reference import check_reach
+from .station import DESIGN_NAMES, StationDesign
+from .switching import Switching
+from .system import (
+    CODESIGN_60S,
+    REF_NAMES,
+    Scenario,
+    SystemParams,
+    TetheredDroneModel,
+    drone_closed_loop,
+)
+
+XP_UNITS = {"xsmax": "m", "r": "m", "KINT": "1/s^2", "KPROP": "1/s", "XI": "m", "XII": "m"}
+#: state scales (magnitudes IPOPT sees as O(1))
+DRONE_SCALES = (10, 10, 10, 2, 2, 2, 0.2, 0.2, 0.2, 0.5, 0.5, 0.5)
+STATION_SCALES = {"xs": 0.2, "vxs": 0.2, "lt": 30.0, "omega": 20.0, "eint": 1.0}
+DRONE_STATES = (
+    "X", "Y", "Z", "vX", "vY", "vZ", "phi", "theta", "psi", "p_rate", "q_rate", "r_rate",
+)  # fmt: skip
+# the states that are fixed at zero at the start (the loop at rest)
+AT_REST = ("vX", "vY", "vZ", "p_rate", "q_rate", "r_rate", "vxs", "omega", "eint")
+
+
+@dataclass
+class DroneProblemConfig:
+    """How the co-design NLP is posed (defaults: SPEC §3.4's 60 s scenario)."""
+
+    params: SystemParams = field(default_factory=SystemParams)
+    scenario: Scenario = CODESIGN_60S
+    N: int = 300
+    tether_model: str = "quasi_static"  # or "dynamic"
+    segments: int = 10
+    chain_newton_steps: int = 0
+    catenary_newton_steps: int = 16
+    sharpness: float = 100.0
+    design: StationDesign = field(default_factory=StationDesign)
+
+    def __post_init__(self) -> None:
+        if self.tether_model not in ("quasi_static", "dynamic"):
+            raise ValueError(
+                f"tether_model: 'quasi_static' or 'dynamic', got {self.tether_model!r}"
+            )
+        tether.check_segments(self.segments)
+        if int(self.N) != self.N or self.N < 1:
+            raise ValueError(f"N: a positive integer is needed, got {self.N}")
+        if int(self.chain_newton_steps) != self.chain_newton_steps or self.chain_newton_steps < 0:
+            raise ValueError(
+                f"chain_newton_steps: an integer >= 0 is needed, got {self.chain_newton_steps}"
+            )
+        if int(self.catenary_newton_steps) != self.catenary_newton_steps or (
+            self.catenary_newton_steps < 1
+        ):
+            raise ValueError(
+                "catenary_newton_steps: an integer >= 1 is needed, got "
+                f"{self.catenary_newton_steps}"
+            )
+        if not self.sharpness > 0:
+            raise ValueError(f"sharpness: must be positive, got {self.sharpness}")
+        check_reach(self.scenario.reference.waypoints, self.params.base, self.params.station.L_tot)
+
+
+class SafeSmooth(Switching):
+    """The smooth law with softplus written as max(z, 0) + eps log1p(exp(-|z| / eps)).
+
+    switching.softplus branches with if_else, and CasADi evaluates both branches: exp(-z/eps)
+    overflows for z < -709 eps, and its derivative inf/inf = NaN leaks through the if_else
+    into Jacobians and Hessians (seen as NaN in cvodes' Jacobian and IPOPT's emergency mode).
+    This form never overflows; value and first and second derivatives are the same.
+    """
+
+    def max0(self, z, scale):
+        eps = scale / self.sharpness
+        return ca.fmax(z, 0) + eps * ca.log1p(ca.exp(-ca.fabs(z) / eps))
+
+
+# ------------------------------------------------------------------ quasi-static tether
+def catenary_end(H, VA, L, w, EA):
+    """Planar end point (x, y) of the elastic catenary of unstretched length L from (0, 0)."""
+    VB = VA + w * L
+    x = H * L / EA + H / w * (ca.asinh(VB / H) - ca.asinh(VA / H))
+    y = (VA * L + 0.5 * w * L**2) / EA + (ca.sqrt(H**2 + VB**2) - ca.sqrt(H**2 + VA**2)) / w
+    return x, y
+
+
+def catenary_points(H, VA, s, w, EA):
+    """Planar points at unstretched arc lengths s (a row) from the base."""
+    V = VA + w * s
+    x = H * s / EA + H / w * (ca.asinh(V / H) - ca.asinh(VA / H))
+    y = (VA * s + 0.5 * w * s**2) / EA + (ca.sqrt(H**2 + V**2) - ca.sqrt(H**2 + VA**2)) / w
+    return x, y
+
+
+def catenary_start(span, rise, L, w, EA, lam_steps: int = 6):
+    """(H, VA) of the inextensible catenary through the ends (or of the straight stretched
+    tether, whichever pulls harder): the start of the elastic Newton steps.
+
+    λ solves sinh(λ)/λ = √(L² - rise²)/span by Newton from √(6 (ratio - 1)), which lies to
+    the right of the root of this convex function, so the steps decrease monotonically."""
+    chord = ca.sqrt(span**2 + rise**2)
+    ratio = ca.sqrt(ca.fmax(L**2 - rise**2, 0) + 1e-12) / span
+    ratio = ca.fmax(ratio, 1 + 1e-6)
+    lam = ca.sqrt(6 * (ratio - 1))
+    for _ in range(lam_steps):
+        sh, ch = ca.sinh(lam), ca.cosh(lam)
+        lam = lam - (sh / lam - ratio) / ((ch * lam - sh) / lam**2)
+    H = ca.fmax(w * span / (2 * lam), EA * (chord / L - 1) * span / chord)
+    lam = w * span / (2 * H)
+    VA = 0.5 * w * (rise / ca.tanh(lam) - L)
+    return H, VA
+
+
+@dataclass
+class QuasiStaticTether:
+    """End forces of the tether in static equilibrium between base and drone, as closed
+    expressions: the elastic catenary by ``catenary_steps`` Newton steps from
+    `catenary_start`, then (``chain_steps`` > 0) the Ns-segment lumped chain by Newton steps
+    on its node equations from the catenary's material points."""
+
+    tp: tether.TetherParams
+    segments: int
+    chain_steps: int
+    catenary_steps: int = 5
+
+    @property
+    def w(self) -> float:
+        return self.tp.rho * self.tp.g
+
+    @property
+    def EA(self) -> float:
+        return self.tp.effective_EA(self.segments)
+
+    def catenary(self, span, rise, L):
+        """(H, VA) of the elastic catenary."""
+        H, VA = catenary_start(span, rise, L, self.w, self.EA)
+        z = ca.SX.sym("z", 2)
+        ps = ca.SX.sym("p", 3)
+        x, y = catenary_end(z[0], z[1], ps[2], self.w, self.EA)
+        r = ca.vertcat(x - ps[0], y - ps[1])
+        J = ca.jacobian(r, z)
+        det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
+        dz = ca.vertcat(J[1, 1] * r[0] - J[0, 1] * r[1], -J[1, 0] * r[0] + J[0, 0] * r[1]) / det
+        step = ca.Function("catenary_newton", [z, ps], [z - dz, r])
+        zk, p = ca.vertcat(H, VA), ca.vertcat(span, rise, L)
+        for _ in range(self.catenary_steps):
+            zk = step(zk, p)[0]
+        return zk, step(zk, p)[1]
+
+    def planar_forces(self, span, rise, L):
+        """(force on base, force on drone, [tension at base, tension at drone]) in the plane."""
+        z, _ = self.catenary(span, rise, L)
+        H, VA = z[0], z[1]
+        if self.chain_steps == 0:
+            VB = VA + self.w * L
+            fa, fe = ca.vertcat(H, VA), -ca.vertcat(H, VB)
+            return fa, fe, ca.vertcat(ca.sqrt(H**2 + VA**2), ca.sqrt(H**2 + VB**2))
+        n, tp = self.segments, self.tp
+        s = ca.DM(np.arange(1, n)).T * (L / n)
+        x0, y0 = catenary_points(H, VA, s, self.w, self.EA)
+        q = ca.SX.sym("q", 2 * (n - 1))
+        Ls, sp, rs = ca.SX.sym("L"), ca.SX.sym("span"), ca.SX.sym("rise")
+        px = ca.horzcat(0, q[: n - 1].T, sp)
+        py = ca.horzcat(0, q[n - 1 :].T, rs)
+        zero = ca.SX.zeros(1, n + 1)
+        ten, ex, ey, _ = tether.segment_forces(px, py, zero, zero, Ls, tp, None)
+        fx, fy = ten * ex, ten * ey
+        m_node = tp.rho * Ls / n
+        res = ca.vertcat((fx[1:] - fx[:-1]).T, (fy[1:] - fy[:-1]).T - m_node * tp.g)
+        newton = ca.Function(
+            "chain_newton", [q, Ls, sp, rs], [q - ca.solve(ca.jacobian(res, q), res)]
+        )
+        half = 0.5 * m_node * tp.g
+        ends = ca.Function(
+            "chain_ends",
+            [q, Ls, sp, rs],
+            [
+                ca.vertcat(fx[0], fy[0] - half),
+                -ca.vertcat(fx[-1], fy[-1]) - ca.vertcat(0, half),
+                ca.vertcat(ten[0], ten[-1]),
+                ca.norm_inf(res),
+            ],
+        )
+        qk = ca.vertcat(x0.T, y0.T)
+        for _ in range(self.chain_steps):
+            qk = newton(qk, L, span, rise)
+        fa, fe, t, _ = ends(qk, L, span, rise)
+        return fa, fe, t
+
+
+def _plane(base, pos, vel):
+    d = pos - base
+    span = ca.sqrt(d[0] ** 2 + d[1] ** 2 + 1e-12)
+    axis = ca.vertcat(d[0] / span, d[1] / span, 0)
+    span_dot = (d[0] * vel[0] + d[1] * vel[1]) / span
+    return span, d[2], axis, span_dot
+
+
+def _to_3d(f, axis):
+    return axis * f[0] + ca.vertcat(0, 0, f[1])
+
+
+# ------------------------------------------------------------------ the Problem
+@dataclass
+class DroneModelParts:
+    """Symbols and expressions the builder and the tools share."""
+
+    x: ca.SX
+    design: ca.SX
+    ref: ca.SX
+    xdot: ca.SX
+    f_drone: ca.SX
+    torque: ca.SX
+    tensions: ca.SX
+    state_names: list[str]
+    scales: list[float]
+    # boundary residuals of the rest equilibrium (for the initial state), and the states
+    # they determine
+    rest_rows: ca.SX
+
+
+def model_parts(cfg: DroneProblemConfig, sharpness) -> DroneModelParts:
+    """The closed-loop model of the NLP as SX expressions of (x, design, ref)."""
+    p = cfg.params
+    sw = SafeSmooth("smooth", sharpness)
+    base = ca.DM(p.base)
+    d = ca.SX.sym("design", len(DESIGN_NAMES))
+    ref = ca.SX.sym("ref", len(REF_NAMES))
+    names = list(DRONE_STATES) + list(station.STATE_NAMES)
+    scales = list(DRONE_SCALES) + [STATION_SCALES[n] for n in station.STATE_NAMES]
+    if cfg.tether_model == "quasi_static":
+        x = ca.SX.sym("x", len(names))
+        xd, xst = x[0:12], x[12:17]
+        qs = QuasiStaticTether(p.tether, cfg.segments, cfg.chain_newton_steps,
+                               cfg.catenary_newton_steps)
+        l_free = xst[0] + xst[2]
+        span, rise, axis, _ = _plane(base, xd[0:3], xd[3:6])
+        fa, fe, ten = qs.planar_forces(span, rise, l_free)
+        f_base, f_drone = _to_3d(fa, axis), _to_3d(fe, axis)
+        f_w = ca.norm_2(f_base)
+        st = station.station_rhs(xst, f_w, d, p.station, sw)
+        xdd = drone_closed_loop(xd, ref, f_drone, _gains(p), p.quad, sw)
+        xdot = ca.vertcat(xdd, st.s_dot)
+        rest = ca.vertcat(xdd[3:6], xdd[9:12], st.s_dot[1])
+        tensions = ten
+    else:
+        model = TetheredDroneModel(p, cfg.segments, sw)
+        tnames = tether.state_names(cfg.segments)
+        names += [f"n{nm.replace('node', '').replace('.', '_')}" for nm in tnames]
+        scales += [10.0, 1.0, 10.0, 1.0] * (cfg.segments - 1)
+        x = ca.SX.sym("x", len(names))
+        sig = model.signals(x, d, ref)
+        xdot, f_drone, st_torque = sig["xdot"], sig["f_drone"], sig["torque"]
+        tensions = sig["tension"].T
+        t0 = 17
+        rest = ca.vertcat(xdot[3:6], xdot[9:12], xdot[13], xdot[t0 + 1 :: 4], xdot[t0 + 3 :: 4])
+        return DroneModelParts(
+            x, d, ref, xdot, f_drone, st_torque, tensions, names, scales, rest
+        )
+    return DroneModelParts(x, d, ref, xdot, f_drone, st.torque, tensions, names, scales, rest)
+
+
+def at_rest(names: list[str]) -> list[str]:
+    """States fixed at zero at the start: velocities, winch speed, integral."""
+    return [n for n in names if n in AT_REST or n.endswith(("_vx", "_vy"))]
+
+
+def _gains(p: SystemParams):
+    return TetheredDroneModel(p, 2).gains
+
+
+def rest_state(cfg: DroneProblemConfig, design: np.ndarray, sharpness: float) -> np.ndarray:
+    """The NLP model's static equilibrium at the first waypoint for a numeric design."""
+    parts = model_parts(cfg, sharpness)
+    ref0 = np.r_[cfg.scenario.reference.sample(np.array([cfg.scenario.reference.t0]))[0][0], 0, 0, 0]
+    # start from the lumped model's equilibrium (2 segments per SPEC initial_state) for the
+    # drone and station, then the catenary / chain of this model
+    n0 = cfg.segments if cfg.tether_model == "dynamic" else 10
+    full = TetheredDroneModel(cfg.params, n0).initial_state(design, ref0[:3])
+    x0 = np.zeros(len(parts.state_names))
+    x0[:17] = full[:17]
+    if cfg.tether_model == "dynamic":
+        x0[17:] = full[17:]
+    rest_names = at_rest(parts.state_names)
+    free = [i for i, n in enumerate(parts.state_names) if n not in rest_names and n != "xs"]
+    zf = ca.SX.sym("zf", len(free))
+    xs_mid = 0.5 * sum(station.thresholds(design, full[14], cfg.params.station))
+    xx = ca.SX(ca.DM(x0))
+    for k, i in enumerate(free):
+        xx[i] = zf[k]
+    xx[12] = xs_mid
+    res = ca.substitute(parts.rest_rows, ca.vertcat(parts.x, parts.design, parts.ref),
+                        ca.vertcat(xx, ca.DM(design), ca.DM(ref0)))
+    # the rest rows minus the xs one (xs is set to mid-zone here)
+    rf = ca.rootfinder("rest", "newton", ca.Function("r", [zf], [res]),
+                       {"abstol": 1e-10, "max_iter": 100, "line_search": False})
+    sol = np.array(rf(x0[free])).ravel()
+    x0[free] = sol
+    x0[12] = xs_mid
+    return x0
+
+
+def build_problem(cfg: DroneProblemConfig | None = None, name: str = "tethered_drone") -> Problem:
+    """The simultaneous co-design Problem of SPEC §3 on the NLP model of `cfg`."""
+    cfg = cfg or DroneProblemConfig()
+    p = cfg.params
+    pb = Problem(name)
+    k = pb.parameter("sharpness", cfg.sharpness)
+    parts = model_parts(cfg, k)
+    d0 = cfg.design.vector
+    x0 = rest_state(cfg, d0, cfg.sharpness)
+    xs = [
+        pb.state(n, init=float(v), scale=s)
+        for n, v, s in zip(parts.state_names, x0, parts.scales)
+    ]
+    dsym = []
+    for n, v in zip(DESIGN_NAMES, d0):
+        lo, hi = station.BOUNDS[n]
+        grp = "plant" if n in station.XP_NAMES else "control"
+        dsym.append(pb.design(n, group=grp, lb=lo, ub=hi, init=float(v), unit=XP_UNITS[n]))
+    refs = [pb.data(n) for n in REF_NAMES]
+    X, D, R = ca.vertcat(*xs), ca.vertcat(*dsym), ca.vertcat(*refs)
+    sub = lambda e: ca.substitute(e, ca.vertcat(parts.x, parts.design, parts.ref),  # noqa: E731
+                                  ca.vertcat(X, D, R))
+    xdot = sub(parts.xdot)
+    pb.set_dynamics({n: xdot[i] for i, n in enumerate(parts.state_names)})
+    # cost of SPEC §3.4, (1/tf) ∫ ..., three named terms
+    w, qp, sp = p.weights, p.quad, p.station
+    T = cfg.scenario.tf - cfg.scenario.reference.t0
+    pb.lagrange("tracking", w.wp * ca.sumsqr(X[0:3] - R[0:3]), weight=1 / T)
+    pb.lagrange("tether_force", w.wF * ca.sumsqr(sub(parts.f_drone)) / (qp.md * qp.g) ** 2,
+                weight=1 / T)
+    pb.lagrange("torque", w.wT * (sub(parts.torque) / sp.T_max) ** 2, weight=1 / T)
+    # path constraints: tension <= Fmax/2, xs <= xsmax
+    fmax = p.tether.f_max
+    pb.path_constraint("tension", sub(parts.tensions), ub=fmax / 2, scale=fmax / 2)
+    pb.path_constraint("spring_stroke", X[12] - D[0], ub=0.0, scale=0.1)
+    # design: threshold order relative to the spring length
+    g = station.design_constraints(D)
+    for i, nm in enumerate(("XI_min", "XI_below_XII", "XII_max")):
+        pb.design_constraint(nm, g[i], ub=0.0, scale=0.05)
+    # initial state: the loop at rest at the first waypoint, for any design
+    x0s = ca.vertcat(*[pb.initial(n) for n in parts.state_names])
+    ref0 = np.r_[cfg.scenario.reference.sample(np.array([cfg.scenario.reference.t0]))[0][0],
+                 0, 0, 0]
+    rest = ca.substitute(parts.rest_rows, ca.vertcat(parts.x, parts.design, parts.ref),
+                         ca.vertcat(x0s, D, ca.DM(ref0)))
+    lt0 = x0s[14]
+    xI, xII = station.thresholds(D, lt0, sp)
+    rest = ca.vertcat(rest, (x0s[12] - 0.5 * (xI + xII)) / 0.05)
+    pb.boundary_constraint("rest_at_start", rest, lb=0.0, ub=0.0, scale=1.0)
+    ref = cfg.scenario.reference
+    sample = lambda j, t: np.hstack(ref.sample(np.asarray(t, float))[:2])[:, j]  # noqa: E731
+    data = {n: (lambda t, j=j: sample(j, t)) for j, n in enumerate(REF_NAMES)}
+    pb.scenario(
+        "flight",
+        tf=ref.tf,
+        t0=ref.t0,
+        N=cfg.N,
+        data=data,
+        initial=dict.fromkeys(at_rest(parts.state_names), 0.0),
+    )
+    pb.drone_config = cfg  # for tools: validation, figures
+    return pb
