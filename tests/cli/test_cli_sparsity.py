@@ -1,22 +1,34 @@
-"""`codesign sparsity`: sizes, nonzeros, blocks by name, structural rank, spy plots."""
+"""`codesign sparsity` on real problem files: sizes, nonzeros, blocks by name, structural rank,
+spy plots."""
 
 from __future__ import annotations
 
 import json
 
-from codesign_ocp import examples
+from cli_helpers import (
+    ACTUATOR,
+    BRACHISTOCHRONE,
+    BRYSON_DENHAM,
+    CART_POLE,
+    check_sizes,
+    grid,
+    summary,
+    variant,
+)
+
 from codesign_ocp.cli import main
-from codesign_ocp.nlp import TranscribedNLP
-from codesign_ocp.report.sparsity import SparsityReport, nlp_counts
 
 PNG = b"\x89PNG"
 
 
-def test_brachistochrone_report_names_blocks_and_full_rank(problem_file, workdir, capsys):
-    f = problem_file("brachistochrone", N=8)
-    assert main(["sparsity", str(f)]) == 0
+def report(folder) -> dict:
+    return json.loads((folder / "sparsity.json").read_text())
+
+
+def test_brachistochrone_report_names_blocks_and_full_rank(workdir, capsys):
+    assert main(["sparsity", BRACHISTOCHRONE, *grid(8)]) == 0
     out = workdir / "runs" / "brachistochrone-sparsity"
-    d = json.loads((out / "sparsity.json").read_text())
+    d = report(out)
     assert d["blocks"]["variables"] == ["final_time.slide", "states.slide", "interior.slide",
                                         "controls.slide"]
     assert d["blocks"]["constraints"] == ["defects.slide"]
@@ -33,26 +45,26 @@ def test_brachistochrone_report_names_blocks_and_full_rank(problem_file, workdir
     assert "full row rank" in md and "states.slide × defects.slide" in md
     for png in ("jacobian.png", "hessian.png"):
         assert (out / png).read_bytes()[:4] == PNG
+    assert "N: 8" in (out / "config.resolved.yaml").read_text()
     assert "full row rank" in capsys.readouterr().out
 
 
-def test_design_block_is_named(problem_file, workdir):
-    f = problem_file("actuator_sizing", N=6)
-    assert main(["sparsity", str(f), "--out", "sp"]) == 0
-    d = json.loads((workdir / "sp" / "sparsity.json").read_text())
-    blocks = {b["block"]: b for b in d["blocks"]["jacobian"]}
+def test_design_block_is_named(workdir):
+    assert main(["sparsity", ACTUATOR, *grid(6), "--out", "sp"]) == 0
+    blocks = {b["block"]: b for b in report(workdir / "sp")["blocks"]["jacobian"]}
     assert blocks["design.plant × defects.move"]["n_cols"] == 1
-    assert "design.plant × controls.move" in {b["block"] for b in d["blocks"]["hessian"]}
+    hessian = {b["block"] for b in report(workdir / "sp")["blocks"]["hessian"]}
+    assert "design.plant × controls.move" in hessian
 
 
-def test_structural_defects_are_named():
-    p = examples.brachistochrone(N=4)
-    p.boundary_constraint("start_again", p.initial("x"), lb=0, ub=0)  # x(0) is fixed already
-    p.boundary_constraint("v_end", p.final("v"), lb=3, ub=3)
-    p.boundary_constraint("v_end_again", 2 * p.final("v"), lb=6, ub=6)
-    p.design("idle", lb=0, ub=1)  # in no equation
-    d = SparsityReport.from_nlp(TranscribedNLP(p, "radau", 3)).to_dict()
-    st = d["structure"]
+def test_structural_defects_are_named(workdir, capsys):
+    f = variant(BRACHISTOCHRONE, workdir, "defective", constraints={"boundary": [
+        {"name": "start_again", "expr": "initial(x)", "lb": 0, "ub": 0},  # x(0) is fixed already
+        {"name": "v_end", "expr": "final(v)", "lb": 3, "ub": 3},
+        {"name": "v_end_again", "expr": "2*final(v)", "lb": 6, "ub": 6},
+    ]}, design={"idle": {"lb": 0, "ub": 1}})  # in no equation
+    assert main(["sparsity", str(f), *grid(4)]) == 0
+    st = report(workdir / "runs" / "defective-sparsity")["structure"]
     assert not st["full_row_rank"]
     empty = [r["name"] for r in st["empty_rows"]]
     assert empty == ["boundary constraint start_again in scenario slide"]
@@ -62,19 +74,30 @@ def test_structural_defects_are_named():
             or "boundary constraint v_end_again in scenario slide" in dependent)
     assert [v["name"] for v in st["unused_variables"]] == ["design variable idle (plant)"]
     assert st["dependent_rows"][0]["type"] == "equality"
+    out = capsys.readouterr().out
+    assert f"RANK DEFICIENT: {st['n_dependent_rows']} dependent rows" in out
+    assert "1 rows without a free variable" in out and "1 free variables are used nowhere" in out
 
 
-def test_inequalities_do_not_count_against_the_rank():
-    p = examples.bryson_denham(N=5)
-    p.path_constraint("x1_again", p.variables["x1"].sym, ub=1 / 9)  # more rows than unknowns
-    d = SparsityReport.from_nlp(TranscribedNLP(p, "radau", 3)).to_dict()
+def test_inequalities_do_not_count_against_the_rank(workdir):
+    f = variant(BRYSON_DENHAM, workdir, "bound_twice", constraints={"path": [
+        {"name": "x1_bound", "expr": "x1 - l", "ub": 0},
+        {"name": "x1_again", "expr": "x1", "ub": "1/9"},  # more rows than unknowns
+    ]})
+    assert main(["sparsity", str(f), *grid(5)]) == 0
+    d = report(workdir / "runs" / "bound_twice-sparsity")
     assert d["sizes"]["n_constraints"] > d["sizes"]["n_free_variables"]
     assert d["structure"]["full_row_rank"]
     assert d["structure"]["n_rows"] == d["sizes"]["n_equality"]
 
 
-def test_counts_match_the_report():
-    nlp = TranscribedNLP(examples.cart_pole(N=5), "hermite_simpson")
-    rep = SparsityReport.from_nlp(nlp)
-    assert nlp_counts(nlp) == rep.counts
-    assert rep.counts["n_variables"] == nlp.w.numel()
+def test_counts_agree_across_commands(workdir, capsys):
+    """check, sparsity and solve count the same NLP (IPOPT's counts for the Hessian)."""
+    args = [CART_POLE, *grid(5), "--set", "transcription.scheme=hermite_simpson"]
+    assert main(["check", *args]) == 0
+    checked = check_sizes(capsys.readouterr().out)
+    assert main(["sparsity", *args]) == 0
+    sizes = report(workdir / "runs" / "cart_pole-sparsity")["sizes"]
+    assert checked == {k: sizes[k] for k in checked}
+    assert main(["solve", *args, "--quiet"]) == 0
+    assert summary(workdir / "runs" / "cart_pole")["nlp"] == checked
