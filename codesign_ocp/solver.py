@@ -78,6 +78,30 @@ def _ipopt_options(options: Mapping[str, Any] | None) -> dict:
     return opts
 
 
+def _name_bad_option(options: Mapping[str, Any]) -> None:
+    """After nlpsol refused the options: find the one at fault on a one-variable NLP and raise
+    ProblemError naming it (key path as in problem files: solver.ipopt.NAME)."""
+    x = ca.SX.sym("x")
+    quiet = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"}
+    for key, value in options.items():
+        try:
+            ca.nlpsol("probe", "ipopt", {"x": x, "f": x**2}, {**quiet, key: value})
+        except RuntimeError as e:
+            text = str(e).strip().splitlines()[-1]
+            msg = str(e)
+            reason = (
+                "no such IPOPT option"
+                if "No such IPOPT option" in msg
+                else "wrong type of value"
+                if "type mismatch" in msg
+                else "not a valid value"
+                if "Invalid options" in msg
+                else text
+            )
+            where = f"solver.ipopt.{key[6:]}" if key.startswith("ipopt.") else f"solver.{key}"
+            raise ProblemError(f"{where}: {reason} ({value!r})") from None
+
+
 class Solver:
     """Solves a `TranscribedNLP` with IPOPT; the nlpsol object is built once per option set.
 
@@ -110,7 +134,11 @@ class Solver:
                     }
                 )
             t = time.perf_counter()
-            self._solvers[warm] = ca.nlpsol("codesign", "ipopt", self.nlp.nlp_dict(), opts)
+            try:
+                self._solvers[warm] = ca.nlpsol("codesign", "ipopt", self.nlp.nlp_dict(), opts)
+            except RuntimeError:
+                _name_bad_option(opts)
+                raise
             self.time_setup_s += time.perf_counter() - t
         return self._solvers[warm]
 

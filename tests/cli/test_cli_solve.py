@@ -188,10 +188,6 @@ def test_a_wrongly_typed_set_exits_2_naming_it(command, workdir, capsys):
     assert not (workdir / "runs").exists()
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug: an IPOPT option of the wrong type or an unknown IPOPT option (in solver.ipopt or by "
-    "--set) is not checked by the loader; CasADi raises RuntimeError when the solver is made, "
-    "and the CLI reports it as an internal error (exit 3, traceback) instead of bad input"))
 @pytest.mark.parametrize("option", ["solver.ipopt.max_iter=abc", "solver.ipopt.no_such_opt=1"])
 def test_a_bad_ipopt_option_exits_2(option, workdir, capsys):
     rc = main(["solve", ACTUATOR, *grid(10), "--set", option, "--quiet"])
