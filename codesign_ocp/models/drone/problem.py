@@ -61,7 +61,7 @@ class DroneProblemConfig:
     tether_model: str = "quasi_static"  # or "dynamic"
     segments: int = 10
     chain_newton_steps: int = 0
-    catenary_newton_steps: int = 16
+    catenary_newton_steps: int = 6
     sharpness: float = 100.0
     design: StationDesign = field(default_factory=StationDesign)
 
@@ -120,7 +120,7 @@ def catenary_points(H, VA, s, w, EA):
     return x, y
 
 
-def catenary_start(span, rise, L, w, EA, lam_steps: int = 6):
+def catenary_start(span, rise, L, w, EA, lam_steps: int = 6, h_steps: int = 8):
     """(H, VA) of the inextensible catenary through the ends (or of the straight stretched
     tether, whichever pulls harder): the start of the elastic Newton steps.
 
@@ -134,6 +134,14 @@ def catenary_start(span, rise, L, w, EA, lam_steps: int = 6):
         sh, ch = ca.sinh(lam), ca.cosh(lam)
         lam = lam - (sh / lam - ratio) / ((ch * lam - sh) / lam**2)
     H = ca.fmax(w * span / (2 * lam), EA * (chord / L - 1) * span / chord)
+    # refine H on the elastic parabola: stretch H c L / (s EA) minus sag w² s⁴ / (24 H² c)
+    # closes the gap c - L (monotone in H; Newton in log H), good across taut and slack
+    a, b = chord * L / (span * EA), w**2 * span**4 / (24 * chord)
+    u = ca.log(ca.fmax(H, 1e-3))
+    for _ in range(h_steps):
+        Hu = ca.exp(u)
+        u = u - (a * Hu - b / Hu**2 - (chord - L)) / (a * Hu + 2 * b / Hu**2)
+    H = ca.exp(u)
     lam = w * span / (2 * H)
     VA = 0.5 * w * (rise / ca.tanh(lam) - L)
     return H, VA
@@ -149,7 +157,7 @@ class QuasiStaticTether:
     tp: tether.TetherParams
     segments: int
     chain_steps: int
-    catenary_steps: int = 5
+    catenary_steps: int = 6
 
     @property
     def w(self) -> float:
@@ -300,9 +308,9 @@ def _gains(p: SystemParams):
 def rest_state(cfg: DroneProblemConfig, design: np.ndarray, sharpness: float) -> np.ndarray:
     """The NLP model's static equilibrium at the first waypoint for a numeric design."""
     parts = model_parts(cfg, sharpness)
-    ref0 = np.r_[cfg.scenario.reference.sample(np.array([cfg.scenario.reference.t0]))[0][0], 0, 0, 0]
-    # start from the lumped model's equilibrium (2 segments per SPEC initial_state) for the
-    # drone and station, then the catenary / chain of this model
+    ref = cfg.scenario.reference
+    ref0 = np.r_[ref.sample(np.array([ref.t0]))[0][0], 0, 0, 0]
+    # start from the lumped model's equilibrium (10 segments) for the drone and station
     n0 = cfg.segments if cfg.tether_model == "dynamic" else 10
     full = TetheredDroneModel(cfg.params, n0).initial_state(design, ref0[:3])
     x0 = np.zeros(len(parts.state_names))
@@ -389,4 +397,49 @@ def build_problem(cfg: DroneProblemConfig | None = None, name: str = "tethered_d
         initial=dict.fromkeys(at_rest(parts.state_names), 0.0),
     )
     pb.drone_config = cfg  # for tools: validation, figures
+    return pb
+
+
+def build_validation_problem(
+    cfg: DroneProblemConfig,
+    scenario: Scenario,
+    segments: int = 51,
+    N: int | None = None,
+    name: str = "tethered_drone_validation",
+) -> Problem:
+    """The validation model as a Problem (for the generic simulator, ``codesign simulate``):
+    dynamic lumped tether of `segments` segments, exact switching law, the static equilibrium
+    of the initial design as the initial state, the cost of §3.4 over `scenario`."""
+    p = cfg.params
+    model = TetheredDroneModel(p, segments)
+    pb = Problem(name)
+    names = list(DRONE_STATES) + list(station.STATE_NAMES)
+    names += [f"n{nm.replace('node', '').replace('.', '_')}" for nm in
+              tether.state_names(segments)]
+    ref = scenario.reference
+    x0 = model.initial_state(cfg.design.vector, ref.sample(np.array([ref.t0]))[0][0])
+    X = ca.vertcat(*[pb.state(n, init=float(v)) for n, v in zip(names, x0)])
+    D = ca.vertcat(*[
+        pb.design(n, group="plant" if n in station.XP_NAMES else "control",
+                  lb=station.BOUNDS[n][0], ub=station.BOUNDS[n][1], init=float(v),
+                  unit=XP_UNITS[n])
+        for n, v in zip(DESIGN_NAMES, cfg.design.vector)
+    ])
+    R = ca.vertcat(*[pb.data(n) for n in REF_NAMES])
+    sig = model.signals(X, D, R)
+    pb.set_dynamics({n: sig["xdot"][i] for i, n in enumerate(names)})
+    terms = model.cost_terms(X, sig, R)
+    T = ref.tf - ref.t0
+    for i, n in enumerate(("tracking", "tether_force", "torque")):
+        pb.lagrange(n, terms[i], weight=1 / T)
+    sample = lambda j, t: np.hstack(ref.sample(np.asarray(t, float))[:2])[:, j]  # noqa: E731
+    pb.scenario(
+        scenario.name,
+        tf=ref.tf,
+        t0=ref.t0,
+        N=int(N or round(T / scenario.dt)),
+        data={n: (lambda t, j=j: sample(j, t)) for j, n in enumerate(REF_NAMES)},
+        initial=dict(zip(names, map(float, x0))),
+    )
+    pb.drone_config = cfg
     return pb

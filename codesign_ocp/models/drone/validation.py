@@ -1,0 +1,199 @@
+"""Validation of drone designs and the two yardsticks of the co-design (issue 5).
+
+- `validate`: re-simulate a design with the validation model (51 lumped segments, exact
+  switching law, CVODES) over a flight; the validated cost of every design in the results.
+- `sequential_design`: plant first with the control parameters fixed at their initial values,
+  then the control parameters for that plant — both on the same NLP, by trust-region steps.
+- `single_shooting`: the six design variables only; the closed loop of the NLP model simulated
+  inside the objective by CVODES, its gradient from CVODES forward sensitivities; SLSQP with
+  the bounds and the threshold constraints.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import minimize
+
+from ...strategies.base import CoDesignSetup, stage_summary
+from ...strategies.continuation import collocation_simulation_guess, trust_region_steps
+from . import station
+from .problem import DroneProblemConfig, model_parts
+from .station import DESIGN_NAMES
+from .system import CODESIGN_60S, Scenario, simulate
+
+
+def design_vector(design) -> np.ndarray:
+    if isinstance(design, dict):
+        return np.array([float(design[n]) for n in DESIGN_NAMES])
+    return np.asarray(design, float).ravel()
+
+
+def validate(design, cfg: DroneProblemConfig | None = None, scenario: Scenario | None = None,
+             segments: int = 51, law: str = "exact") -> dict:
+    """Validated cost of a design: the dynamic `segments`-segment model, `law` switching."""
+    cfg = cfg or DroneProblemConfig()
+    sc = scenario or cfg.scenario
+    t = time.perf_counter()
+    res = simulate(design_vector(design), sc, n_segments=segments, law=law, params=cfg.params)
+    return {
+        "design": dict(zip(DESIGN_NAMES, map(float, res.design))),
+        "cost": res.cost,
+        "cost_terms": res.cost_terms,
+        "metrics": res.metrics(),
+        "segments": segments,
+        "law": law,
+        "flight": sc.name,
+        "time_s": time.perf_counter() - t,
+        "result": res,
+    }
+
+
+def summary_entry(v: dict) -> dict:
+    """A JSON-friendly validation record (without the trajectories)."""
+    return {k: val for k, val in v.items() if k != "result"}
+
+
+# ------------------------------------------------------------------ sequential design
+@dataclass
+class StagedResult:
+    """Design, NLP objective and the stages of a staged NLP design."""
+
+    design: dict
+    objective: float
+    success: bool
+    stages: list = field(default_factory=list)
+    time_s: float = 0.0
+    solution: object = None
+
+
+def _setup(problem, transcription, solver_options) -> CoDesignSetup:
+    opts = dict(solver_options or {})
+    return CoDesignSetup(problem, transcription or {"scheme": "radau", "degree": 3}, opts)
+
+
+def sequential_design(problem, transcription=None, solver_options=None, design_step=0.05,
+                      sharpness: float | None = None, setup: CoDesignSetup | None = None):
+    """Plant [xsmax, r] with KINT, KPROP, XI, XII at their initial values, then the control
+    parameters with that plant: two trust-region searches on the one NLP."""
+    t = time.perf_counter()
+    setup = setup or _setup(problem, transcription, solver_options)
+    params = {"sharpness": float(sharpness)} if sharpness else {}
+    w0 = collocation_simulation_guess(setup, params)
+    init = {v.name: v.init for v in setup.nlp.designs}
+    cur = setup.solver.solve(guess=w0, fixed=init, parameters=params)
+    stages = [stage_summary("initial design fixed", cur)]
+    ctrl = {n: init[n] for n in station.XC_NAMES}
+    cur, st = trust_region_steps(setup, cur, params, design_step, fixed=ctrl)
+    stages += [dict(s, stage="plant: " + s["stage"]) for s in st]
+    plant = {n: cur.design[n] for n in station.XP_NAMES}
+    fin = setup.solver.solve(guess=cur.w, fixed=plant, parameters=params,
+                             design_bounds={n: (v, v) for n, v in plant.items()})
+    stages.append(stage_summary("control, plant fixed (full bounds)", fin))
+    if not fin.success:
+        fin, st = trust_region_steps(setup, cur, params, design_step, fixed=plant)
+        stages += [dict(s, stage="control: " + s["stage"]) for s in st]
+    return StagedResult(dict(fin.design), fin.objective, bool(fin.success), stages,
+                        time.perf_counter() - t, fin)
+
+
+# ------------------------------------------------------------------ single shooting
+class ShootingObjective:
+    """J(design) and dJ/d(design) of the NLP model by CVODES with forward sensitivities."""
+
+    def __init__(self, cfg: DroneProblemConfig, sharpness: float | None = None,
+                 rtol: float = 1e-6, atol: float = 1e-7) -> None:
+        self.cfg = cfg
+        k = float(sharpness or cfg.sharpness)
+        parts = model_parts(cfg, k)
+        ref = cfg.scenario.reference
+        t = ca.SX.sym("t")
+        pr, vr, _ = ref.expression(t)
+        r = ca.vertcat(pr, vr)
+        sub = lambda e: ca.substitute(e, parts.ref, r)  # noqa: E731
+        p = cfg.params
+        w, qp = p.weights, p.quad
+        T = ref.tf - ref.t0
+        L = (w.wp * ca.sumsqr(parts.x[0:3] - pr)
+             + w.wF * ca.sumsqr(sub(parts.f_drone)) / (qp.md * qp.g) ** 2
+             + w.wT * (sub(parts.torque) / p.station.T_max) ** 2) / T
+        dae = {"x": parts.x, "p": parts.design, "t": t, "ode": sub(parts.xdot), "quad": L}
+        opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000}
+        F = ca.integrator("shoot", "cvodes", dae, ref.t0, ref.tf, opts)
+        # initial state: the rest equilibrium as an implicit function of the design
+        from .problem import at_rest
+
+        names = parts.state_names
+        free = [i for i, n in enumerate(names) if n not in at_rest(names) and n != "xs"]
+        z = ca.SX.sym("z", len(free))
+        xx = ca.SX.zeros(len(names))
+        for j, i in enumerate(free):
+            xx[i] = z[j]
+        lt = xx[14]
+        xI, xII = station.thresholds(parts.design, lt, p.station)
+        xx[12] = 0.5 * (xI + xII)
+        ref0 = np.r_[ref.sample(np.array([ref.t0]))[0][0], 0, 0, 0]
+        res = ca.substitute(parts.rest_rows, ca.vertcat(parts.x, parts.ref),
+                            ca.vertcat(xx, ca.DM(ref0)))
+        G = ca.Function("G", [z, parts.design], [res])
+        rf = ca.rootfinder("rest", "newton", G, {"abstol": 1e-10, "max_iter": 60,
+                                                 "line_search": False})
+        X0 = ca.Function("X0", [z, parts.design], [xx])
+        d = ca.MX.sym("d", len(DESIGN_NAMES))
+        z0 = ca.MX.sym("z0", len(free))
+        zs = rf(z0, d)
+        J = F(x0=X0(zs, d), p=d)["qf"]
+        self.fun = ca.Function("J", [d, z0], [J, ca.jacobian(J, d)])
+        from .problem import rest_state
+
+        self.z0 = rest_state(cfg, cfg.design.vector, k)[free]
+        self.evaluations = 0
+        self.history: list[tuple[np.ndarray, float]] = []
+
+    def __call__(self, d: np.ndarray) -> tuple[float, np.ndarray]:
+        J, g = self.fun(d, self.z0)
+        self.evaluations += 1
+        self.history.append((np.array(d, float), float(J)))
+        return float(J), np.array(g).ravel()
+
+
+def single_shooting(cfg: DroneProblemConfig | None = None, sharpness: float | None = None,
+                    maxiter: int = 60) -> StagedResult:
+    """SLSQP over the six design variables with gradients from forward sensitivities."""
+    cfg = cfg or DroneProblemConfig()
+    t = time.perf_counter()
+    obj = ShootingObjective(cfg, sharpness)
+    lo = np.array([station.BOUNDS[n][0] for n in DESIGN_NAMES])
+    hi = np.array([station.BOUNDS[n][1] for n in DESIGN_NAMES])
+    span = hi - lo
+    g = station.design_constraints  # <= 0
+
+    def gfun(z):
+        d = lo + span * z
+        return -np.array([float(v) for v in ca.vertsplit(ca.DM(g(ca.DM(d))))])
+
+    dsym = ca.SX.sym("d", 6)
+    gj = ca.Function("gj", [dsym], [ca.jacobian(-g(dsym), dsym)])
+    cons = [{"type": "ineq", "fun": gfun,
+             "jac": lambda z: np.array(gj(lo + span * z)) * span[None, :]}]
+
+    def f(z):
+        J, gr = obj(lo + span * z)
+        return J, gr * span
+
+    z0 = (cfg.design.vector - lo) / span
+    res = minimize(f, z0, jac=True, method="SLSQP", bounds=[(0, 1)] * 6, constraints=cons,
+                   options={"maxiter": maxiter, "ftol": 1e-7})
+    d = lo + span * res.x
+    return StagedResult(
+        dict(zip(DESIGN_NAMES, map(float, d))), float(res.fun), bool(res.success),
+        [{"stage": "SLSQP", "status": str(res.message), "success": bool(res.success),
+          "iterations": int(res.nit), "simulations": obj.evaluations}],
+        time.perf_counter() - t,
+    )
+
+
+__all__ = ["CODESIGN_60S", "sequential_design", "single_shooting", "validate"]

@@ -1,0 +1,189 @@
+"""Simultaneous co-design by a sequence of warm-started solves of the one NLP (any problem).
+
+For closed loops where a single solve from the initial design stalls (large design steps
+break the loop's trajectory faster than IPOPT can restore it), the same simultaneous NLP is
+solved in stages:
+
+1. ``start``: the trajectory at the initial design — ``simulation`` (the generic CVODES
+   simulation of the problem, sampled at every collocation point), ``scheme`` (the
+   transcription's own equations stepped interval by interval, `stepping.scheme_guess`) or
+   ``problem`` (the problem's guesses); then a solve with every design variable fixed, which
+   makes the start a point of the NLP;
+2. ``design_step`` > 0: trust-region steps on the design — each solve lets every design
+   variable move by at most ``design_step`` x its bound range around the last design; a
+   successful step that ends at the edge of its box grows the box (x ``step_growth``), a failed
+   one shrinks it (x ``step_shrink``); it stops when a step ends inside its box (a local
+   optimum of the full problem) or after ``max_steps``;
+3. ``parameter`` / ``values``: a continuation in one NLP parameter (a smoothing sharpness),
+   each solve warm-started from the last; stages 1–2 run at ``values[0]``;
+4. a last solve with the full design bounds from the final point: the reported solution.
+
+Options come from the problem file's ``strategy.options``.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from ..errors import ProblemError, SolveError
+from ..problem import Problem
+from ..solution import Solution
+from .base import CoDesignSetup, StrategyResult, register, stage_summary
+
+
+def collocation_simulation_guess(setup: CoDesignSetup, parameters: dict) -> np.ndarray:
+    """The problem simulated (CVODES) at its initial design, sampled at every grid and
+    interior point of the transcription, as a scaled NLP vector."""
+    from ..simulation import simulate
+
+    nlp = setup.nlp
+    source: dict = {}
+    for lay in nlp.layouts:
+        sc = lay.scenario
+        tt = np.unique(np.r_[lay.grid(sc.tf), nlp.interior_times(lay, sc.tf).ravel()])
+        sim = simulate(
+            setup.problem, sc, parameters=parameters, t_eval=tt, rtol=1e-7, atol=1e-8
+        )
+        src = sim.guess_source()
+        source.setdefault("__design__", {}).update(src["__design__"])
+        source[sc.name] = src[sc.name]
+    return nlp.initial_guess(source)
+
+
+def _start(setup: CoDesignSetup, start: str, guess: Any, parameters: dict) -> tuple[Any, str]:
+    if guess is not None or start == "problem":
+        return guess, "problem guess"
+    tried = []
+    order = {"simulation": ("simulation", "scheme"), "scheme": ("scheme", "simulation")}
+    for kind in order.get(start, (start,)):
+        try:
+            if kind == "simulation":
+                return collocation_simulation_guess(setup, parameters), "simulation"
+            if kind == "scheme":
+                from ..stepping import scheme_guess
+
+                return scheme_guess(setup.nlp, parameters=parameters), "scheme"
+        except (RuntimeError, SolveError) as e:
+            tried.append(f"{kind}: {str(e).splitlines()[0][:120]}")
+            continue
+        raise ProblemError(f"continuation: start {start!r} is not simulation, scheme or problem")
+    return None, "problem guess (" + "; ".join(tried) + ")"
+
+
+def _box(setup: CoDesignSetup, design: dict, delta: float) -> dict:
+    out = {}
+    for v in setup.nlp.designs:
+        span = (v.ub - v.lb) * delta if np.isfinite(v.ub - v.lb) else abs(design[v.name]) * delta
+        out[v.name] = (max(v.lb, design[v.name] - span), min(v.ub, design[v.name] + span))
+    return out
+
+
+def _at_edge(setup: CoDesignSetup, design: dict, box: dict, rtol: float = 1e-3) -> bool:
+    """True if some design variable ends on an edge of its box that is not its own bound."""
+    for v in setup.nlp.designs:
+        lo, hi = box[v.name]
+        tol = rtol * max(hi - lo, 1e-12)
+        x = design[v.name]
+        if (x - lo < tol and lo > v.lb) or (hi - x < tol and hi < v.ub):
+            return True
+    return False
+
+
+def trust_region_steps(
+    setup: CoDesignSetup,
+    cur: Solution,
+    params: dict,
+    design_step: float,
+    step_growth: float = 2.0,
+    step_shrink: float = 0.5,
+    min_step: float = 1e-3,
+    max_steps: int = 40,
+    fixed: dict | None = None,
+) -> tuple[Solution, list[dict]]:
+    """Solves with every free design variable in a box around the last design (see the module
+    text); `fixed` designs stay put. Returns the last successful solution and the stages."""
+    stages = []
+    delta = float(design_step)
+    for k in range(int(max_steps)):
+        box = _box(setup, cur.design, delta)
+        for n, v in (fixed or {}).items():
+            box[n] = (float(v), float(v))
+        trial = setup.solver.solve(guess=cur.w, design_bounds=box, parameters=params)
+        stages.append(stage_summary(f"design step {k + 1} (box {delta:.3g})", trial))
+        if trial.success and trial.objective <= cur.objective + 1e-9 * abs(cur.objective):
+            cur = trial
+            if not _at_edge(setup, cur.design, box):
+                break
+            delta = min(delta * step_growth, 1.0)
+        else:
+            delta *= step_shrink
+            if delta < min_step:
+                break
+    return cur, stages
+
+
+@register("continuation")
+def continuation(
+    problem: Problem,
+    transcription: dict,
+    solver_options: dict,
+    guess: Any = None,
+    start: str = "simulation",
+    parameter: str | None = None,
+    values: list[float] | None = None,
+    design_step: float = 0.0,
+    step_growth: float = 2.0,
+    step_shrink: float = 0.5,
+    min_step: float = 1e-3,
+    max_steps: int = 40,
+    **_: Any,
+) -> StrategyResult:
+    setup = CoDesignSetup(problem, transcription, solver_options)
+    solver, nlp = setup.solver, setup.nlp
+    values = list(values or [])
+    if parameter is not None:
+        if parameter not in {v.name for v in nlp.params}:
+            raise ProblemError(f"continuation: {parameter!r} is not a declared parameter")
+        if not values:
+            raise ProblemError("continuation: `values` is needed with `parameter`")
+    params = {parameter: float(values[0])} if parameter else {}
+    stages: list[dict] = []
+    t0 = time.perf_counter()
+    w0, how = _start(setup, start, guess, params)
+    stages.append({"stage": f"start: {how}", "status": "done", "success": True,
+                   "objective": None, "iterations": 0,
+                   "time_build_s": 0.0, "time_solve_s": time.perf_counter() - t0})
+    fixed = {v.name: v.init for v in nlp.designs}
+    cur = solver.solve(guess=w0, fixed=fixed, parameters=params)
+    stages.append(stage_summary("initial design fixed", cur))
+    best = cur
+    if design_step > 0 and cur.success:
+        best, steps = trust_region_steps(
+            setup, cur, params, design_step, step_growth, step_shrink, min_step, max_steps
+        )
+        stages += steps
+    best_params, continued = dict(params), False
+    for v in values[1:]:
+        trial = solver.solve(guess=best.w, parameters={parameter: float(v)})
+        stages.append(stage_summary(f"{parameter} = {v:g}", trial))
+        if not trial.success:
+            break
+        best, best_params, continued = trial, {parameter: float(v)}, True
+    if continued or (best.success and design_step <= 0 and best is not cur):
+        final = best
+    else:  # the full problem from the last good point
+        final = solver.solve(guess=best.w, parameters=best_params)
+        stages.append(stage_summary("full design bounds", final))
+    sol: Solution = final
+    return StrategyResult(
+        "continuation",
+        sol,
+        bool(sol.success),
+        sol.status,
+        sum(int(s["iterations"] or 0) for s in stages),
+        0.0,
+        stages,
+    )
