@@ -3,9 +3,11 @@
 For a plant, each scenario is run in closed loop: at the start of every input block the MPC
 solves the condensed QP of a window of `horizon_s` seconds that sees only the data (road) inside
 it, from the current state; the first block of its inputs is applied, and the plant is advanced
-by the transcription's own equations (so that the closed-loop cost is the full problem's cost of
-that trajectory). The outer search over the plant (SLSQP with forward-difference gradients: the
-closed-loop cost has no exact sensitivity) minimizes the closed-loop cost.
+by the transcription's own equations — the window's plan over its first block, which sees the
+plant's model and data — so that the closed-loop cost is the full problem's cost of that
+trajectory (the assembled run satisfies the full NLP's defects). The outer search over the plant
+(SLSQP with forward-difference gradients: the closed-loop cost has no exact sensitivity)
+minimizes the closed-loop cost.
 """
 
 from __future__ import annotations
@@ -19,7 +21,6 @@ import numpy as np
 from ..errors import ProblemError
 from ..nlp import TranscribedNLP, evaluate_source
 from ..problem import Problem, Scenario
-from ..stepping import _step_function
 from .base import CoDesignSetup, StrategyResult, register, stage_summary
 from .condensed_qp import CondensedQP
 from .nested import outer_search
@@ -38,7 +39,6 @@ class ClosedLoopMPC:
         if len(nlp.controls) == 0:
             raise ProblemError("nested_mpc: the problem has no control input for the MPC")
         self.setup, self.nlp = setup, nlp
-        self.step = _step_function(nlp)
         self.windows = []
         for lay in nlp.layouts:
             sc = lay.scenario
@@ -76,12 +76,6 @@ class ClosedLoopMPC:
         for lay, wnlp, qp, hold in self.windows:
             sc = lay.scenario
             grid = lay.grid(sc.tf)
-            h = grid[1] - grid[0]
-            ps = nlp.model_parameters(
-                dvec, pvec[nlp.np_ * (1 + lay.index) : nlp.np_ * (2 + lay.index)]
-            )
-            W = nlp.data_matrix(lay)
-            nt = len(nlp.transcription.data_taus)
             lbw, ubw = wnlp.lbw.copy(), wnlp.ubw.copy()
             for n, v in design.items():
                 k = wnlp.design_index(n)
@@ -111,16 +105,13 @@ class ClosedLoopMPC:
                     condensed = qp.condense(w0, pw, lbw, ubw, wnlp.lbg, wnlp.ubg)
                 res = qp.solve(w0, pw, lbw, ubw, wnlp.lbg, wnlp.ubg, condensed)
                 n_qp += 1
-                u_first = wnlp.control_on_intervals(
-                    wlay, wnlp.unpack(res.w)["scenarios"][sc.name]["U"]
-                )[:, 0]
-                for k in range(k0, min(k0 + hold, sc.N)):
-                    U[:, k] = u_first
-                    x1, xc, _ = self.step(
-                        X[:, k], u_first, dvec, ps, W[:, k * nt : (k + 1) * nt], grid[k], h
-                    )
-                    X[:, k + 1] = np.array(x1).ravel()
-                    Xc[:, :, k] = np.array(xc)
+                # apply the plan's first block: over it the window sees the plant's own model
+                # and data, so its states are the plant's response, exactly
+                plan = wnlp.unpack(res.w)["scenarios"][sc.name]
+                k1 = min(k0 + hold, sc.N)
+                U[:, k0:k1] = wnlp.control_on_intervals(wlay, plan["U"])[:, : k1 - k0]
+                X[:, k0 + 1 : k1 + 1] = plan["X"][:, 1 : k1 - k0 + 1]
+                Xc[:, :, k0:k1] = plan["Xc"][:, :, : k1 - k0]
                 w0 = res.w  # the next window starts from this one's plan
             blocks = [U[j, :: c.hold] for j, c in enumerate(nlp.controls)]
             scen[sc.name] = {"tf": sc.tf, "X": X, "Xc": Xc, "U": blocks}

@@ -75,7 +75,12 @@ def test_mpc_closed_loop_cost_falls_with_the_horizon_towards_the_optimal_control
     first = _passive(setup, 0.0, None)
     plant = {n: first.design[n] for n in setup.plant}
     optimum = setup.solver.solve(fixed=plant).objective
-    costs = [ClosedLoopMPC(setup, H, 1000.0, "qpoases").run(plant)[1] for H in (0.09, 0.18, 0.3)]
+    runs = [ClosedLoopMPC(setup, H, 1000.0, "qpoases").run(plant) for H in (0.09, 0.18, 0.3)]
+    costs = [f for _, f, _ in runs]
+    for w, f, _ in runs:  # each closed-loop run is a point of the full NLP: defects hold
+        evaluated = setup.solver.evaluate(w)
+        assert evaluated.max_violation_by_group()["defects.rough"] < 1e-9
+        assert evaluated.objective == pytest.approx(f, rel=1e-12)
     assert costs[0] > costs[1] > costs[2] >= optimum * (1 - 1e-9)
     assert costs[2] < 1.1 * optimum
 
