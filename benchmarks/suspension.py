@@ -24,6 +24,7 @@ baseline's own RK4 objective (equal footing for "equal or better J").
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import sys
 import time
@@ -194,6 +195,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=RESULTS)
     args = ap.parse_args(argv)
 
+    load_at_start = os.getloadavg()
     spec = load_problem(THESIS)
     print(f"strategies on {THESIS.relative_to(ROOT)}", flush=True)
     t = time.perf_counter()
@@ -203,6 +205,7 @@ def main(argv: list[str] | None = None) -> int:
         "command": "python benchmarks/suspension.py " + " ".join(argv or sys.argv[1:]),
         "problem": str(THESIS.relative_to(ROOT)),
         "machine": {"python": platform.python_version(), "processor": platform.processor(),
+                    "cpus": os.cpu_count(), "load_average_at_start": load_at_start,
                     "created": time.strftime("%Y-%m-%d %H:%M:%S %Z")},
         "strategies_total_s": total,
         "strategies": {k: {kk: vv for kk, vv in v.items() if kk != "solution"}
@@ -259,6 +262,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  simultaneous through the baseline's objective: J = {Js[0]:.6g}; time "
                   f"ratio {result['ratio']['baseline_time_over_simultaneous_time']:.0f}x",
                   flush=True)
+    result["machine"]["load_average_at_end"] = os.getloadavg()
     write_json(args.out, compare_jsonable(result))
     print(f"written {args.out}")
     return 0
