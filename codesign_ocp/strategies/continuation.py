@@ -7,8 +7,9 @@ solved in stages:
 1. ``start``: the trajectory at the initial design — ``simulation`` (the generic CVODES
    simulation of the problem, sampled at every collocation point), ``scheme`` (the
    transcription's own equations stepped interval by interval, `stepping.scheme_guess`) or
-   ``problem`` (the problem's guesses); then a solve with every design variable fixed, which
-   makes the start a point of the NLP;
+   ``problem`` (the problem's guesses), with the NLP parameters ``start_parameters`` if given
+   (a softer smoothing for the integrator); then a solve with every design variable fixed,
+   which makes the start a point of the NLP;
 2. ``design_step`` > 0: trust-region steps on the design — each solve lets every design
    variable move by at most ``design_step`` x its bound range around the last design; a
    successful step that ends at the edge of its box grows the box (x ``step_growth``), a failed
@@ -16,7 +17,9 @@ solved in stages:
    optimum of the full problem) or after ``max_steps``;
 3. ``parameter`` / ``values``: a continuation in one NLP parameter (a smoothing sharpness),
    each solve warm-started from the last; stages 1–2 run at ``values[0]``;
-4. a last solve with the full design bounds from the final point: the reported solution.
+4. a last solve with the full design bounds from the final point: the reported solution;
+5. if the problem object has a ``validation_hook(design) -> dict`` (and ``validate``), its
+   result is stored as ``validation`` in the result (summary.json of a run).
 
 Options come from the problem file's ``strategy.options``.
 """
@@ -24,6 +27,7 @@ Options come from the problem file's ``strategy.options``.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -32,6 +36,19 @@ from ..errors import ProblemError, SolveError
 from ..problem import Problem
 from ..solution import Solution
 from .base import CoDesignSetup, StrategyResult, register, stage_summary
+
+
+@dataclass
+class ContinuationResult(StrategyResult):
+    """A StrategyResult with the problem's own validation of the final design (if any)."""
+
+    validation: dict | None = None
+
+    def to_dict(self) -> dict:
+        d = super().to_dict()
+        if self.validation is not None:
+            d["validation"] = self.validation
+        return d
 
 
 def collocation_simulation_guess(setup: CoDesignSetup, parameters: dict) -> np.ndarray:
@@ -44,9 +61,7 @@ def collocation_simulation_guess(setup: CoDesignSetup, parameters: dict) -> np.n
     for lay in nlp.layouts:
         sc = lay.scenario
         tt = np.unique(np.r_[lay.grid(sc.tf), nlp.interior_times(lay, sc.tf).ravel()])
-        sim = simulate(
-            setup.problem, sc, parameters=parameters, t_eval=tt, rtol=1e-7, atol=1e-8
-        )
+        sim = simulate(setup.problem, sc, parameters=parameters, t_eval=tt, rtol=1e-7, atol=1e-8)
         src = sim.guess_source()
         source.setdefault("__design__", {}).update(src["__design__"])
         source[sc.name] = src[sc.name]
@@ -139,6 +154,8 @@ def continuation(
     step_shrink: float = 0.5,
     min_step: float = 1e-3,
     max_steps: int = 40,
+    start_parameters: dict | None = None,
+    validate: bool = True,
     **_: Any,
 ) -> StrategyResult:
     setup = CoDesignSetup(problem, transcription, solver_options)
@@ -152,10 +169,18 @@ def continuation(
     params = {parameter: float(values[0])} if parameter else {}
     stages: list[dict] = []
     t0 = time.perf_counter()
-    w0, how = _start(setup, start, guess, params)
-    stages.append({"stage": f"start: {how}", "status": "done", "success": True,
-                   "objective": None, "iterations": 0,
-                   "time_build_s": 0.0, "time_solve_s": time.perf_counter() - t0})
+    w0, how = _start(setup, start, guess, {**params, **(start_parameters or {})})
+    stages.append(
+        {
+            "stage": f"start: {how}",
+            "status": "done",
+            "success": True,
+            "objective": None,
+            "iterations": 0,
+            "time_build_s": 0.0,
+            "time_solve_s": time.perf_counter() - t0,
+        }
+    )
     fixed = {v.name: v.init for v in nlp.designs}
     cur = solver.solve(guess=w0, fixed=fixed, parameters=params)
     stages.append(stage_summary("initial design fixed", cur))
@@ -178,7 +203,17 @@ def continuation(
         final = solver.solve(guess=best.w, parameters=best_params)
         stages.append(stage_summary("full design bounds", final))
     sol: Solution = final
-    return StrategyResult(
+    # a problem may carry its own check of a design (e.g. re-simulation with a finer model)
+    hook = getattr(problem, "validation_hook", None)
+    check = None
+    if validate and callable(hook):
+        t = time.perf_counter()
+        check = dict(hook(dict(sol.design)))
+        check.setdefault("nlp_objective", sol.objective)
+        if isinstance(check.get("cost"), float) and sol.objective:
+            check["relative_difference"] = (check["cost"] - sol.objective) / abs(sol.objective)
+        check["time_s"] = time.perf_counter() - t
+    return ContinuationResult(
         "continuation",
         sol,
         bool(sol.success),
@@ -186,4 +221,5 @@ def continuation(
         sum(int(s["iterations"] or 0) for s in stages),
         0.0,
         stages,
+        validation=check,
     )

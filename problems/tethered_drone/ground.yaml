@@ -72,7 +72,7 @@ model:
                     [15, 0, 20]]
 transcription: {scheme: radau, degree: 3}
 solver:
-  expand: true
+  expand: false
   ipopt: {tol: 1.0e-6, max_iter: 1000}
 # The NLP is solved in warm-started stages (codesign_ocp/strategies/continuation.py): start
 # from a simulation, trust-region steps on the design, then sharpness continuation. Run with
@@ -83,6 +83,7 @@ strategy:
   name: simultaneous
   options:
     start: simulation
+    start_parameters: {sharpness: 100}
     design_step: 0.05
     parameter: sharpness
     values: [1000]

@@ -145,6 +145,9 @@ def parse_options(options: dict | None) -> tuple[str, DroneProblemConfig, dict]:
     except ValueError as e:
         msg = str(e)
         key = msg.split(":")[0]
+        for old, new in (("n_segments", "segments"), ("tether_model", "tether")):
+            if key == old:
+                msg, key = new + msg[len(old):], new
         where = f"{w}.flights.codesign" if key.startswith("waypoints") else f"{w}.nlp"
         raise ProblemError(f"{where}.{msg}") from None
     from .reference import check_reach

@@ -397,7 +397,15 @@ def build_problem(cfg: DroneProblemConfig | None = None, name: str = "tethered_d
         initial=dict.fromkeys(at_rest(parts.state_names), 0.0),
     )
     pb.drone_config = cfg  # for tools: validation, figures
+    pb.validation_hook = lambda design: validation_record(cfg, design)
     return pb
+
+
+def validation_record(cfg: DroneProblemConfig, design: dict, segments: int = 51) -> dict:
+    """The design re-simulated with `segments` lumped segments and the exact law (JSON)."""
+    from .validation import summary_entry, validate
+
+    return summary_entry(validate(design, cfg, segments=segments))
 
 
 def build_validation_problem(

@@ -1,0 +1,90 @@
+name: tethered_drone_ground_short
+description: >-
+  Small fast variant of ground.yaml for tests: the first 20 s leg of the co-design flight on
+  a coarse grid (N = 50, h = 0.4 s)
+# Values marked [R] are reconstructed (the thesis text stops in §3.3.1): see SPEC.md §3 and
+# docs/results/tethered_drone.md. [fix] marks a deliberate correction of a printed formula.
+model:
+  name: tethered_drone
+  options:
+    # codesign: the NLP below; validation: the dynamic 51-segment tether with the exact law
+    # over the 200 s flight (what `codesign simulate ... --set model.options.mode=validation`
+    # integrates)
+    mode: codesign
+    nlp:
+      tether: quasi_static        # elastic catenary in equilibrium (or: dynamic, lumped)
+      segments: 10                # lumped segments of the NLP tether (dynamic / chain)
+      chain_newton_steps: 0       # > 0: the 10-segment chain's equilibrium from the catenary
+      catenary_newton_steps: 6    # fixed Newton steps of the catenary inside the expression
+      N: 50                       # grid intervals over 20 s (h = 0.4 s)
+      sharpness: 1000             # smoothing of every switch: width = scale / sharpness
+    validation:
+      segments: 51                # Table 3.2
+      N: 2000                     # output intervals of the 200 s simulation
+    quad:                         # Table 3.1
+      Ix: 0.1032
+      Iy: 0.1032
+      Iz: 0.2472
+      md: 10.92
+      ar: 0.9
+      b: 0.0017
+      d: 2.4e-4
+      JP: 3.4e-5
+      omega_min: 0.0              # [R] rotor speed limits
+      omega_max: 250.0            # [R]
+      thrust_convention: fix      # [fix] R·[0,0,u1]; thesis: R^T as printed in (3.7)
+    controller:                   # [R] closed-loop poles of the pole-placed loops
+      attitude_poles: [-6.0, -7.0]
+      altitude_poles: [-2.0, -3.0]
+      velocity_pole: -2.0
+      position_pole: -0.8
+      tilt_limit_deg: 20.0
+    tether:                       # Table 3.2
+      beta: 5.0
+      rho: 0.03
+      f_max: 5000.0
+      eps_break: 0.03
+      stiffness_law: fix          # [fix] k = EA/ls; thesis: (3.21)
+      damping_law: fix            # [fix] signed damping along the segment; thesis: (3.23)
+    station:                      # [R] every value (SPEC §3.3)
+      m_p: 0.5
+      c_p: 20.0
+      k_stop: 1.0e5
+      ks_factor: 1.5              # ks = 1.5 rho g L_tot / xsmax
+      L_tot: 100.0
+      d_tau: 5.0e-3
+      W: 0.15
+      J0: 0.05
+      m0: 5.0
+      b_w: 0.01
+      K_omega: 20.0
+      T_max: 60.0
+      torque_sign: fix            # [fix]; spec: the literal sign of SPEC §3.3
+    weights: {wp: 1.0, wF: 1.0, wT: 0.1}   # [R] SPEC §3.4
+    initial_design: {xsmax: 0.5, r: 0.1, KINT: 2.0, KPROP: 10.0, XI: 0.15, XII: 0.35}  # [R]
+    flights:                      # [R] SPEC §3.4
+      codesign:
+        times: [0, 20]
+        waypoints: [[10, 0, 20], [25, 10, 35]]
+      validation:
+        times: [0, 40, 80, 120, 160, 200]
+        waypoints: [[10, 0, 20], [30, 15, 45], [40, -10, 55], [20, 5, 30], [35, 0, 50],
+                    [15, 0, 20]]
+transcription: {scheme: radau, degree: 3}
+solver:
+  expand: false
+  ipopt: {tol: 1.0e-6, max_iter: 1000}
+# The NLP is solved in warm-started stages (codesign_ocp/strategies/continuation.py): start
+# from a simulation, trust-region steps on the design, then sharpness continuation. Run with
+#   codesign solve problems/tethered_drone/ground.yaml --strategy continuation
+# (the file's schema lists the core strategies only; the options below are for continuation
+# and ignored by simultaneous)
+strategy:
+  name: simultaneous
+  options:
+    start: simulation
+    start_parameters: {sharpness: 100}
+    design_step: 0.05
+    parameter: sharpness
+    values: [1000]
+output: {dir: runs/tethered_drone_ground_short}
