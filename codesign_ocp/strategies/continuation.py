@@ -13,7 +13,8 @@ solved in stages:
 2. ``design_step`` > 0: trust-region steps on the design — each solve lets every design
    variable move by at most ``design_step`` x its bound range around the last design; a
    successful step that ends at the edge of its box grows the box (x ``step_growth``), a failed
-   one shrinks it (x ``step_shrink``); it stops when a step ends inside its box (a local
+   one shrinks it (x ``step_shrink``); each solve is an IPOPT warm start from the last
+   (point and multipliers; ``warm: false`` for cold starts); it stops when a step ends inside its box (a local
    optimum of the full problem) or after ``max_steps``;
 3. ``parameter`` / ``values``: a continuation in one NLP parameter (a smoothing sharpness),
    each solve warm-started from the last; stages 1–2 run at ``values[0]``;
@@ -96,9 +97,12 @@ def _box(setup: CoDesignSetup, design: dict, delta: float) -> dict:
     return out
 
 
-def _at_edge(setup: CoDesignSetup, design: dict, box: dict, rtol: float = 1e-3) -> bool:
+def _at_edge(setup: CoDesignSetup, design: dict, box: dict, rtol: float = 1e-3,
+             skip=()) -> bool:
     """True if some design variable ends on an edge of its box that is not its own bound."""
     for v in setup.nlp.designs:
+        if v.name in skip:
+            continue
         lo, hi = box[v.name]
         tol = rtol * max(hi - lo, 1e-12)
         x = design[v.name]
@@ -117,6 +121,7 @@ def trust_region_steps(
     min_step: float = 1e-3,
     max_steps: int = 40,
     fixed: dict | None = None,
+    warm: bool = False,
 ) -> tuple[Solution, list[dict]]:
     """Solves with every free design variable in a box around the last design (see the module
     text); `fixed` designs stay put. Returns the last successful solution and the stages."""
@@ -126,11 +131,12 @@ def trust_region_steps(
         box = _box(setup, cur.design, delta)
         for n, v in (fixed or {}).items():
             box[n] = (float(v), float(v))
-        trial = setup.solver.solve(guess=cur.w, design_bounds=box, parameters=params)
+        trial = setup.solver.solve(guess=cur.w, design_bounds=box, parameters=params,
+                                   warm_start=cur if warm else None)
         stages.append(stage_summary(f"design step {k + 1} (box {delta:.3g})", trial))
         if trial.success and trial.objective <= cur.objective + 1e-9 * abs(cur.objective):
             cur = trial
-            if not _at_edge(setup, cur.design, box):
+            if not _at_edge(setup, cur.design, box, skip=tuple(fixed or ())):
                 break
             delta = min(delta * step_growth, 1.0)
         else:
@@ -156,6 +162,7 @@ def continuation(
     max_steps: int = 40,
     start_parameters: dict | None = None,
     validate: bool = True,
+    warm: bool = True,
     **_: Any,
 ) -> StrategyResult:
     setup = CoDesignSetup(problem, transcription, solver_options)
@@ -187,7 +194,8 @@ def continuation(
     best = cur
     if design_step > 0 and cur.success:
         best, steps = trust_region_steps(
-            setup, cur, params, design_step, step_growth, step_shrink, min_step, max_steps
+            setup, cur, params, design_step, step_growth, step_shrink, min_step, max_steps,
+            warm=warm,
         )
         stages += steps
     best_params, continued = dict(params), False

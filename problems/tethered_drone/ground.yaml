@@ -16,7 +16,7 @@ model:
       segments: 10                # lumped segments of the NLP tether (dynamic / chain)
       chain_newton_steps: 0       # > 0: the 10-segment chain's equilibrium from the catenary
       catenary_newton_steps: 6    # fixed Newton steps of the catenary inside the expression
-      N: 300                      # grid intervals over 60 s (h = 0.2 s)
+      N: 200                      # grid intervals over 60 s (h = 0.3 s)
       sharpness: 1000             # smoothing of every switch: width = scale / sharpness
     validation:
       segments: 51                # Table 3.2

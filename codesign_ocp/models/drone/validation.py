@@ -87,15 +87,11 @@ def sequential_design(problem, transcription=None, solver_options=None, design_s
     cur = setup.solver.solve(guess=w0, fixed=init, parameters=params)
     stages = [stage_summary("initial design fixed", cur)]
     ctrl = {n: init[n] for n in station.XC_NAMES}
-    cur, st = trust_region_steps(setup, cur, params, design_step, fixed=ctrl)
+    cur, st = trust_region_steps(setup, cur, params, design_step, fixed=ctrl, warm=True)
     stages += [dict(s, stage="plant: " + s["stage"]) for s in st]
     plant = {n: cur.design[n] for n in station.XP_NAMES}
-    fin = setup.solver.solve(guess=cur.w, fixed=plant, parameters=params,
-                             design_bounds={n: (v, v) for n, v in plant.items()})
-    stages.append(stage_summary("control, plant fixed (full bounds)", fin))
-    if not fin.success:
-        fin, st = trust_region_steps(setup, cur, params, design_step, fixed=plant)
-        stages += [dict(s, stage="control: " + s["stage"]) for s in st]
+    fin, st = trust_region_steps(setup, cur, params, design_step, fixed=plant, warm=True)
+    stages += [dict(s, stage="control: " + s["stage"]) for s in st]
     return StagedResult(dict(fin.design), fin.objective, bool(fin.success), stages,
                         time.perf_counter() - t, fin)
 

@@ -1,0 +1,147 @@
+"""Tethered-drone co-design benchmark (issue 5): NLP size, build and solve times, validated costs.
+
+    python benchmarks/drone.py [--file problems/tethered_drone/ground.yaml] [--skip-baseline]
+                               [--skip-sequential] [--figures docs/results/figures]
+
+Runs, from the problem file:
+  1. the simultaneous co-design (continuation strategy: simulation start, trust-region design
+     steps, the file's sharpness) — size (variables, constraints, nnz), build and solve times;
+  2. the sequential design (plant with the initial gains, then the gains) on the same NLP;
+  3. the single-shooting baseline (six design variables, closed loop simulated by CVODES inside
+     the objective, gradients from forward sensitivities, SLSQP);
+and validates the initial design and every result with the 51-segment dynamic tether and the
+exact switching law over the co-design flight. Also the 200 s validation flight of the initial
+and the co-designed design. Writes benchmarks/results/drone.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from codesign_ocp.io.loader import load_problem  # noqa: E402
+from codesign_ocp.models.drone.component import parse_options  # noqa: E402
+from codesign_ocp.models.drone.validation import (  # noqa: E402
+    sequential_design,
+    single_shooting,
+    summary_entry,
+    validate,
+)
+from codesign_ocp.report.sparsity import nlp_counts  # noqa: E402
+from codesign_ocp.strategies import run_strategy  # noqa: E402
+from codesign_ocp.strategies.base import CoDesignSetup  # noqa: E402
+
+
+def _jsonable(o):
+    if isinstance(o, dict):
+        return {k: _jsonable(v) for k, v in o.items()}
+    if isinstance(o, list | tuple):
+        return [_jsonable(v) for v in o]
+    if isinstance(o, np.floating | np.integer):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return o
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--file", default=str(ROOT / "problems/tethered_drone/ground.yaml"))
+    ap.add_argument("--set", action="append", default=[])
+    ap.add_argument("--out", default=str(ROOT / "benchmarks/results/drone.json"))
+    ap.add_argument("--skip-baseline", action="store_true")
+    ap.add_argument("--skip-sequential", action="store_true")
+    ap.add_argument("--skip-long-flight", action="store_true")
+    ap.add_argument("--figures", default=None, help="folder for the flight figures")
+    args = ap.parse_args(argv)
+
+    spec = load_problem(args.file, args.set)
+    _, cfg, vopts = parse_options(spec.config["model"]["options"])
+    opts = dict(spec.solver_options)
+    out: dict = {"file": str(Path(args.file).relative_to(ROOT) if Path(args.file).is_absolute()
+                             else args.file), "overrides": args.set,
+                 "transcription": spec.transcription, "ipopt": opts,
+                 "nlp_model": {"tether": cfg.tether_model, "segments": cfg.segments,
+                               "chain_newton_steps": cfg.chain_newton_steps,
+                               "catenary_newton_steps": cfg.catenary_newton_steps,
+                               "N": cfg.N, "h_s": (cfg.scenario.tf - cfg.scenario.reference.t0)
+                               / cfg.N, "sharpness": cfg.sharpness}}
+
+    def save():
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(json.dumps(_jsonable(out), indent=2) + "\n")
+
+    init = validate(cfg.design.vector, cfg)
+    out["initial"] = {"validated": summary_entry(init)}
+    print(f"initial design: validated J = {init['cost']:.4f} ({init['time_s']:.1f} s)", flush=True)
+    save()
+
+    # 1. simultaneous co-design (the CLI's `--strategy continuation` on the same file)
+    t = time.perf_counter()
+    res = run_strategy("continuation", spec.problem, spec.transcription, opts,
+                       **{**spec.strategy_options, "validate": False})
+    t_total = time.perf_counter() - t
+    sol = res.solution
+    val = validate(sol.design, cfg)
+    out["codesign"] = {
+        "status": res.status, "success": res.success, "iterations": res.iterations,
+        "nlp": nlp_counts(sol.nlp), "time_build_s": sol.nlp.time_build_s,
+        "time_total_s": t_total, "nlp_objective": sol.objective, "design": sol.design,
+        "stages": res.stages, "validated": summary_entry(val),
+        "relative_difference": (val["cost"] - sol.objective) / sol.objective,
+    }
+    print(f"co-design: {res.status}, {res.iterations} iterations, {t_total:.0f} s, "
+          f"NLP J = {sol.objective:.4f}, validated J = {val['cost']:.4f}", flush=True)
+    save()
+
+    results = {"initial design": init["result"], "co-design": val["result"]}
+    if not args.skip_sequential:
+        t = time.perf_counter()
+        setup = CoDesignSetup(spec.problem, spec.transcription, opts)
+        seq = sequential_design(spec.problem, setup=setup,
+                                sharpness=spec.strategy_options.get("values", [None])[-1],
+                                design_step=spec.strategy_options.get("design_step", 0.05))
+        vs = validate(seq.design, cfg)
+        out["sequential"] = {"success": seq.success, "nlp_objective": seq.objective,
+                             "design": seq.design, "time_total_s": time.perf_counter() - t,
+                             "stages": seq.stages, "validated": summary_entry(vs)}
+        results["sequential"] = vs["result"]
+        print(f"sequential: NLP J = {seq.objective:.4f}, validated J = {vs['cost']:.4f}",
+              flush=True)
+        save()
+    if not args.skip_baseline:
+        bl = single_shooting(cfg)
+        vb = validate(bl.design, cfg)
+        out["single_shooting"] = {"success": bl.success, "objective": bl.objective,
+                                  "design": bl.design, "time_total_s": bl.time_s,
+                                  "stages": bl.stages, "validated": summary_entry(vb)}
+        results["single shooting"] = vb["result"]
+        print(f"single shooting: J = {bl.objective:.4f} in {bl.time_s:.0f} s, validated J = "
+              f"{vb['cost']:.4f}", flush=True)
+        save()
+    if not args.skip_long_flight:
+        long = {}
+        for label, d in (("initial", cfg.design.vector), ("codesign", sol.design)):
+            v = validate(d, cfg, scenario=vopts["scenario"], segments=vopts["segments"])
+            long[label] = summary_entry(v)
+            print(f"200 s flight, {label}: J = {v['cost']:.4f} ({v['time_s']:.1f} s)", flush=True)
+        out["validation_flight"] = long
+        save()
+    if args.figures:
+        from codesign_ocp.models.drone.figures import flight_figures
+
+        flight_figures(results, args.figures, cfg.params)
+    save()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
