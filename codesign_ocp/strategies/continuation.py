@@ -14,8 +14,8 @@ solved in stages:
    variable move by at most ``design_step`` x its bound range around the last design; a
    successful step that ends at the edge of its box grows the box (x ``step_growth``), a failed
    one shrinks it (x ``step_shrink``); each solve is an IPOPT warm start from the last
-   (point and multipliers; ``warm: false`` for cold starts); it stops when a step ends inside its box (a local
-   optimum of the full problem) or after ``max_steps``;
+   (point and multipliers; ``warm: false`` for cold starts); it stops when a step ends inside
+   its box (a local optimum of the full problem) or after ``max_steps``;
 3. ``parameter`` / ``values``: a continuation in one NLP parameter (a smoothing sharpness),
    each solve warm-started from the last; stages 1–2 run at ``values[0]``;
 4. a last solve with the full design bounds from the final point: the reported solution;
