@@ -1,0 +1,55 @@
+"""Drone co-design runs: the shooting gradient (fast); the short co-design, the sequential
+design and the long validation flight (slow, `pytest -m slow`)."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codesign_ocp.cli import main
+from codesign_ocp.models.drone import VALIDATION_200S, simulate
+from codesign_ocp.models.drone.problem import DroneProblemConfig
+from codesign_ocp.models.drone.reference import MinJerkReference
+from codesign_ocp.models.drone.system import Scenario
+from codesign_ocp.models.drone.validation import ShootingObjective
+
+ROOT = Path(__file__).resolve().parents[2]
+SHORT = ROOT / "problems" / "tethered_drone" / "ground_short.yaml"
+LEG = Scenario("leg", MinJerkReference((0.0, 20.0), ((10, 0, 20), (25, 10, 35))))
+
+
+def test_shooting_gradient_matches_finite_differences():
+    obj = ShootingObjective(DroneProblemConfig(scenario=LEG, N=50))
+    d0 = DroneProblemConfig().design.vector
+    J0, g = obj(d0)
+    for i, h in ((0, 1e-4), (3, 1e-3), (5, 1e-4)):
+        e = np.zeros(6)
+        e[i] = h
+        fd = (obj(d0 + e)[0] - obj(d0 - e)[0]) / (2 * h)
+        assert g[i] == pytest.approx(fd, rel=1e-2, abs=1e-3)  # CVODES rtol 1e-6
+
+
+@pytest.mark.slow
+def test_short_codesign_converges_and_validates(tmp_path):
+    out = tmp_path / "run"
+    code = main(["solve", str(SHORT), "--strategy", "continuation", "--out", str(out),
+                 "--quiet"])
+    assert code == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "Solve_Succeeded"
+    v = s["validation"]
+    assert v["segments"] == 51 and v["law"] == "exact"
+    assert abs(v["relative_difference"]) < 0.05
+    assert s["objective"] < 0.8 * s["stages"][1]["objective"]  # better than the initial design
+
+
+@pytest.mark.slow
+def test_validation_flight_within_two_minutes():
+    t = time.perf_counter()
+    res = simulate(DroneProblemConfig().design.vector, VALIDATION_200S, n_segments=51)
+    assert time.perf_counter() - t < 120
+    assert np.isfinite(res.cost)
