@@ -61,6 +61,9 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-sequential", action="store_true")
     ap.add_argument("--skip-long-flight", action="store_true")
     ap.add_argument("--figures", default=None, help="folder for the flight figures")
+    ap.add_argument("--run", default=None,
+                    help="a run folder of `codesign solve FILE --strategy continuation`: take "
+                         "the co-design from its summary.json instead of solving again")
     args = ap.parse_args(argv)
 
     spec = load_problem(args.file, args.set)
@@ -85,21 +88,39 @@ def main(argv=None) -> int:
     save()
 
     # 1. simultaneous co-design (the CLI's `--strategy continuation` on the same file)
-    t = time.perf_counter()
-    res = run_strategy("continuation", spec.problem, spec.transcription, opts,
-                       **{**spec.strategy_options, "validate": False})
-    t_total = time.perf_counter() - t
-    sol = res.solution
-    val = validate(sol.design, cfg)
-    out["codesign"] = {
-        "status": res.status, "success": res.success, "iterations": res.iterations,
-        "nlp": nlp_counts(sol.nlp), "time_build_s": sol.nlp.time_build_s,
-        "time_total_s": t_total, "nlp_objective": sol.objective, "design": sol.design,
-        "stages": res.stages, "validated": summary_entry(val),
-        "relative_difference": (val["cost"] - sol.objective) / sol.objective,
-    }
-    print(f"co-design: {res.status}, {res.iterations} iterations, {t_total:.0f} s, "
-          f"NLP J = {sol.objective:.4f}, validated J = {val['cost']:.4f}", flush=True)
+    if args.run:
+        summ = json.loads((Path(args.run) / "summary.json").read_text())
+        design = summ["design"]
+        val = validate(design, cfg)
+        out["codesign"] = {
+            "source": f"{args.run}/summary.json (codesign solve --strategy continuation)",
+            "status": summ["status"], "success": summ["success"],
+            "iterations": summ["iterations"], "nlp": summ["nlp"],
+            "time_build_s": summ["time_build_s"], "time_total_s": summ["time_total_s"],
+            "nlp_objective": summ["objective"], "design": design, "stages": summ["stages"],
+            "validated": summary_entry(val),
+            "relative_difference": (val["cost"] - summ["objective"]) / summ["objective"],
+        }
+        nlp_obj, status, iters, t_total = (summ["objective"], summ["status"],
+                                           summ["iterations"], summ["time_total_s"])
+    else:
+        t = time.perf_counter()
+        res = run_strategy("continuation", spec.problem, spec.transcription, opts,
+                           **{**spec.strategy_options, "validate": False})
+        t_total = time.perf_counter() - t
+        sol = res.solution
+        design = sol.design
+        val = validate(design, cfg)
+        out["codesign"] = {
+            "status": res.status, "success": res.success, "iterations": res.iterations,
+            "nlp": nlp_counts(sol.nlp), "time_build_s": sol.nlp.time_build_s,
+            "time_total_s": t_total, "nlp_objective": sol.objective, "design": design,
+            "stages": res.stages, "validated": summary_entry(val),
+            "relative_difference": (val["cost"] - sol.objective) / sol.objective,
+        }
+        nlp_obj, status, iters = sol.objective, res.status, res.iterations
+    print(f"co-design: {status}, {iters} iterations, {t_total:.0f} s, "
+          f"NLP J = {nlp_obj:.4f}, validated J = {val['cost']:.4f}", flush=True)
     save()
 
     results = {"initial design": init["result"], "co-design": val["result"]}
@@ -129,7 +150,7 @@ def main(argv=None) -> int:
         save()
     if not args.skip_long_flight:
         long = {}
-        for label, d in (("initial", cfg.design.vector), ("codesign", sol.design)):
+        for label, d in (("initial", cfg.design.vector), ("codesign", design)):
             v = validate(d, cfg, scenario=vopts["scenario"], segments=vopts["segments"])
             long[label] = summary_entry(v)
             print(f"200 s flight, {label}: J = {v['cost']:.4f} ({v['time_s']:.1f} s)", flush=True)

@@ -18,6 +18,7 @@ model:
       catenary_newton_steps: 6    # fixed Newton steps of the catenary inside the expression
       N: 200                      # grid intervals over 60 s (h = 0.3 s)
       sharpness: 1000             # smoothing of every switch: width = scale / sharpness
+      stops: false                # no stop springs in the NLP: 0 <= xs <= xsmax constrained
     validation:
       segments: 51                # Table 3.2
       N: 2000                     # output intervals of the 200 s simulation

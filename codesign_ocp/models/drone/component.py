@@ -43,7 +43,9 @@ _TOP = {
     "mode", "nlp", "validation", "quad", "tether", "station", "controller", "weights",
     "initial_design", "flights",
 }  # fmt: skip
-_NLP = {"tether", "segments", "chain_newton_steps", "catenary_newton_steps", "N", "sharpness"}
+_NLP = {
+    "tether", "segments", "chain_newton_steps", "catenary_newton_steps", "N", "sharpness", "stops",
+}  # fmt: skip
 _VAL = {"segments", "N"}
 
 
@@ -141,6 +143,7 @@ def parse_options(options: dict | None) -> tuple[str, DroneProblemConfig, dict]:
             catenary_newton_steps=nlp.get("catenary_newton_steps", 6),
             sharpness=float(nlp.get("sharpness", 1000.0)),
             design=design,
+            stops=bool(nlp.get("stops", False)),
         )
     except ValueError as e:
         msg = str(e)

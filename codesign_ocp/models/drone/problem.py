@@ -21,7 +21,7 @@ All switches are smoothed with one NLP parameter ``sharpness`` (continuation wit
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -64,6 +64,10 @@ class DroneProblemConfig:
     catenary_newton_steps: int = 6
     sharpness: float = 100.0
     design: StationDesign = field(default_factory=StationDesign)
+    # the end stops of the spring as stiff one-sided springs (k_stop); False: no stop force in
+    # the NLP, the stroke 0 <= xs <= xsmax is a path constraint instead (at the optimum the
+    # stop force is zero, SPEC §3.4; the smoothed stops push before contact and are stiff)
+    stops: bool = False
 
     def __post_init__(self) -> None:
         if self.tether_model not in ("quasi_static", "dynamic"):
@@ -258,6 +262,8 @@ class DroneModelParts:
 def model_parts(cfg: DroneProblemConfig, sharpness) -> DroneModelParts:
     """The closed-loop model of the NLP as SX expressions of (x, design, ref)."""
     p = cfg.params
+    if not cfg.stops:
+        p = replace(p, station=replace(p.station, k_stop=1e-12))
     sw = SafeSmooth("smooth", sharpness)
     base = ca.DM(p.base)
     d = ca.SX.sym("design", len(DESIGN_NAMES))
@@ -371,6 +377,8 @@ def build_problem(cfg: DroneProblemConfig | None = None, name: str = "tethered_d
     fmax = p.tether.f_max
     pb.path_constraint("tension", sub(parts.tensions), ub=fmax / 2, scale=fmax / 2)
     pb.path_constraint("spring_stroke", X[12] - D[0], ub=0.0, scale=0.1)
+    if not cfg.stops:
+        pb.path_constraint("spring_stroke_min", X[12], lb=0.0, scale=0.1)
     # design: threshold order relative to the spring length
     g = station.design_constraints(D)
     for i, nm in enumerate(("XI_min", "XI_below_XII", "XII_max")):
