@@ -9,7 +9,8 @@ solved in stages:
    transcription's own equations stepped interval by interval, `stepping.scheme_guess`) or
    ``problem`` (the problem's guesses), with the NLP parameters ``start_parameters`` if given
    (a softer smoothing for the integrator); then a solve with every design variable fixed,
-   which makes the start a point of the NLP;
+   which makes the start a point of the NLP (``fixed_start: false``: the first solve already
+   lets the design move in its first box, for an initial design that violates a constraint);
 2. ``design_step`` > 0: trust-region steps on the design — each solve lets every design
    variable move by at most ``design_step`` x its bound range around the last design; a
    successful step that ends at the edge of its box grows the box (x ``step_growth``), a failed
@@ -163,6 +164,7 @@ def continuation(
     start_parameters: dict | None = None,
     validate: bool = True,
     warm: bool = True,
+    fixed_start: bool = True,
     **_: Any,
 ) -> StrategyResult:
     setup = CoDesignSetup(problem, transcription, solver_options)
@@ -189,8 +191,13 @@ def continuation(
         }
     )
     fixed = {v.name: v.init for v in nlp.designs}
-    cur = solver.solve(guess=w0, fixed=fixed, parameters=params)
-    stages.append(stage_summary("initial design fixed", cur))
+    if fixed_start or design_step <= 0:
+        cur = solver.solve(guess=w0, fixed=fixed, parameters=params)
+        stages.append(stage_summary("initial design fixed", cur))
+    else:  # the initial design may violate a path constraint: start in its box, free
+        box = _box(setup, fixed, float(design_step))
+        cur = solver.solve(guess=w0, design_bounds=box, parameters=params)
+        stages.append(stage_summary(f"first design step (box {design_step:g})", cur))
     best = cur
     if design_step > 0 and cur.success:
         best, steps = trust_region_steps(

@@ -85,6 +85,7 @@ strategy:
   options:
     start: simulation
     start_parameters: {sharpness: 100}
+    fixed_start: false            # the initial design slightly overruns xsmax without stops
     design_step: 0.05
     parameter: sharpness
     values: [1000]
