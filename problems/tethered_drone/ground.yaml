@@ -16,9 +16,9 @@ model:
       segments: 10                # lumped segments of the NLP tether (dynamic / chain)
       chain_newton_steps: 0       # > 0: the 10-segment chain's equilibrium from the catenary
       catenary_newton_steps: 6    # fixed Newton steps of the catenary inside the expression
-      N: 200                      # grid intervals over 60 s (h = 0.3 s)
+      N: 300                      # grid intervals over 60 s (h = 0.2 s)
       sharpness: 1000             # smoothing of every switch: width = scale / sharpness
-      stops: false                # no stop springs in the NLP: 0 <= xs <= xsmax constrained
+      stops: true                 # stop springs in the NLP (false: 0 <= xs <= xsmax constrained)
     validation:
       segments: 51                # Table 3.2
       N: 2000                     # output intervals of the 200 s simulation
@@ -85,7 +85,7 @@ strategy:
   options:
     start: simulation
     start_parameters: {sharpness: 100}
-    fixed_start: false            # the initial design slightly overruns xsmax without stops
+    fixed_start: true             # first solve at the initial design (false with stops: false)
     design_step: 0.05
     parameter: sharpness
     values: [1000]

@@ -1,7 +1,7 @@
 name: tethered_drone_ground_short
 description: >-
   Small fast variant of ground.yaml for tests: the first 20 s leg of the co-design flight on
-  a coarse grid (N = 50, h = 0.4 s)
+  the same grid spacing (N = 100, h = 0.2 s)
 # Values marked [R] are reconstructed (the thesis text stops in §3.3.1): see SPEC.md §3 and
 # docs/results/tethered_drone.md. [fix] marks a deliberate correction of a printed formula.
 model:
@@ -16,9 +16,9 @@ model:
       segments: 10                # lumped segments of the NLP tether (dynamic / chain)
       chain_newton_steps: 0       # > 0: the 10-segment chain's equilibrium from the catenary
       catenary_newton_steps: 6    # fixed Newton steps of the catenary inside the expression
-      N: 50                       # grid intervals over 20 s (h = 0.4 s)
+      N: 100                      # grid intervals over 20 s (h = 0.2 s)
       sharpness: 1000             # smoothing of every switch: width = scale / sharpness
-      stops: false                # no stop springs in the NLP: 0 <= xs <= xsmax constrained
+      stops: true                 # stop springs in the NLP (false: 0 <= xs <= xsmax constrained)
     validation:
       segments: 51                # Table 3.2
       N: 2000                     # output intervals of the 200 s simulation
@@ -85,7 +85,7 @@ strategy:
   options:
     start: simulation
     start_parameters: {sharpness: 100}
-    fixed_start: false            # the initial design slightly overruns xsmax without stops
+    fixed_start: true             # first solve at the initial design (false with stops: false)
     design_step: 0.05
     parameter: sharpness
     values: [1000]
