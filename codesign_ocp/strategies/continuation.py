@@ -215,7 +215,8 @@ def continuation(
     if continued or (best.success and design_step <= 0 and best is not cur):
         final = best
     else:  # the full problem from the last good point
-        final = solver.solve(guess=best.w, parameters=best_params)
+        final = solver.solve(guess=best.w, parameters=best_params,
+                             warm_start=best if warm and best.success else None)
         stages.append(stage_summary("full design bounds", final))
     sol: Solution = final
     # a problem may carry its own check of a design (e.g. re-simulation with a finer model)

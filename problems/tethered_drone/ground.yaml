@@ -74,7 +74,7 @@ model:
 transcription: {scheme: radau, degree: 3}
 solver:
   expand: false
-  ipopt: {tol: 1.0e-6, max_iter: 1000}
+  ipopt: {tol: 1.0e-6, max_iter: 1000, mumps_mem_percent: 5000}
 # The NLP is solved in warm-started stages (codesign_ocp/strategies/continuation.py): start
 # from a simulation, trust-region steps on the design, then sharpness continuation. Run with
 #   codesign solve problems/tethered_drone/ground.yaml --strategy continuation
@@ -85,7 +85,8 @@ strategy:
   options:
     start: simulation
     start_parameters: {sharpness: 100}
-    fixed_start: true             # first solve at the initial design (false with stops: false)
+    fixed_start: false            # the initial design touches the stop (xs = 0.5015 > xsmax
+                                  # at t = 58 s): its fixed-design NLP is infeasible
     design_step: 0.05
     parameter: sharpness
     values: [1000]
