@@ -82,7 +82,7 @@ def sequential_design(problem, transcription=None, solver_options=None, design_s
     t = time.perf_counter()
     setup = setup or _setup(problem, transcription, solver_options)
     params = {"sharpness": float(sharpness)} if sharpness else {}
-    w0 = collocation_simulation_guess(setup, params)
+    w0 = collocation_simulation_guess(setup, {"sharpness": 100.0})  # softer for CVODES
     init = {v.name: v.init for v in setup.nlp.designs}
     cur = setup.solver.solve(guess=w0, fixed=init, parameters=params)
     stages = [stage_summary("initial design fixed", cur)]
