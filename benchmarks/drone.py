@@ -61,6 +61,8 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-sequential", action="store_true")
     ap.add_argument("--skip-long-flight", action="store_true")
     ap.add_argument("--figures", default=None, help="folder for the flight figures")
+    ap.add_argument("--merge", action="store_true",
+                    help="keep the entries of an existing output file that this run skips")
     ap.add_argument("--run", default=None,
                     help="a run folder of `codesign solve FILE --strategy continuation`: take "
                          "the co-design from its summary.json instead of solving again")
@@ -78,7 +80,11 @@ def main(argv=None) -> int:
                                "N": cfg.N, "h_s": (cfg.scenario.tf - cfg.scenario.reference.t0)
                                / cfg.N, "sharpness": cfg.sharpness}}
 
+    old = json.loads(Path(args.out).read_text()) if args.merge and Path(args.out).is_file() else {}
+
     def save():
+        for k, v in old.items():
+            out.setdefault(k, v)
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(json.dumps(_jsonable(out), indent=2) + "\n")
 
@@ -140,13 +146,19 @@ def main(argv=None) -> int:
         save()
     if not args.skip_baseline:
         bl = single_shooting(cfg)
-        vb = validate(bl.design, cfg)
         out["single_shooting"] = {"success": bl.success, "objective": bl.objective,
                                   "design": bl.design, "time_total_s": bl.time_s,
-                                  "stages": bl.stages, "validated": summary_entry(vb)}
-        results["single shooting"] = vb["result"]
+                                  "stages": bl.stages}
+        try:
+            vb = validate(bl.design, cfg)
+            out["single_shooting"]["validated"] = summary_entry(vb)
+            results["single shooting"] = vb["result"]
+            vtext = f"{vb['cost']:.4f}"
+        except (ValueError, RuntimeError) as e:  # e.g. no static equilibrium to start from
+            out["single_shooting"]["validated"] = {"error": str(e)}
+            vtext = f"not possible ({e})"
         print(f"single shooting: J = {bl.objective:.4f} in {bl.time_s:.0f} s, validated J = "
-              f"{vb['cost']:.4f}", flush=True)
+              f"{vtext}", flush=True)
         save()
     if not args.skip_long_flight:
         long = {}

@@ -26,10 +26,26 @@ from .station import DESIGN_NAMES
 from .system import CODESIGN_60S, Scenario, simulate
 
 
-def design_vector(design) -> np.ndarray:
+def design_vector(design, tol: float = 1e-6) -> np.ndarray:
+    """[xsmax, r, KINT, KPROP, XI, XII]; round-off outside the bounds or the threshold order
+    (up to `tol`, as optimizers leave it) is projected back, larger faults are kept (and the
+    simulation refuses them)."""
     if isinstance(design, dict):
-        return np.array([float(design[n]) for n in DESIGN_NAMES])
-    return np.asarray(design, float).ravel()
+        d = np.array([float(design[n]) for n in DESIGN_NAMES])
+    else:
+        d = np.asarray(design, float).ravel().copy()
+    for i, n in enumerate(DESIGN_NAMES):
+        lo, hi = station.BOUNDS[n]
+        if lo - tol <= d[i] <= hi + tol:
+            d[i] = min(max(d[i], lo), hi)
+    xsmax = d[0]
+    if d[5] > 0.95 * xsmax and d[5] <= 0.95 * xsmax + tol:
+        d[5] = 0.95 * xsmax
+    if d[4] < 0.02 * xsmax and d[4] >= 0.02 * xsmax - tol:
+        d[4] = 0.02 * xsmax
+    if d[4] > d[5] - 0.05 * xsmax and d[4] <= d[5] - 0.05 * xsmax + tol:
+        d[4] = d[5] - 0.05 * xsmax
+    return d
 
 
 def validate(design, cfg: DroneProblemConfig | None = None, scenario: Scenario | None = None,
