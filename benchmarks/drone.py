@@ -163,7 +163,14 @@ def main(argv=None) -> int:
     if not args.skip_long_flight:
         long = {}
         for label, d in (("initial", cfg.design.vector), ("codesign", design)):
-            v = validate(d, cfg, scenario=vopts["scenario"], segments=vopts["segments"])
+            t = time.perf_counter()
+            try:
+                v = validate(d, cfg, scenario=vopts["scenario"], segments=vopts["segments"])
+            except (RuntimeError, ValueError) as e:
+                msg = str(e).strip().splitlines()[-1][:300]
+                long[label] = {"error": msg, "time_s": time.perf_counter() - t}
+                print(f"200 s flight, {label}: failed ({msg})", flush=True)
+                continue
             long[label] = summary_entry(v)
             print(f"200 s flight, {label}: J = {v['cost']:.4f} ({v['time_s']:.1f} s)", flush=True)
         out["validation_flight"] = long
