@@ -2,6 +2,9 @@ name: tethered_drone_ground
 description: >-
   Tethered drone with a winch-spring ground station (SPEC §3, thesis ch. 3): simultaneous
   co-design of xp = [xsmax, r] and xc = [KINT, KPROP, XI, XII] over the 60 s flight
+# Status: `codesign solve ground.yaml --strategy continuation` does NOT converge on this 60 s
+# flight yet (see docs/results/tethered_drone.md); ground_short.yaml (the first 20 s leg)
+# does. `codesign simulate ground.yaml --set model.options.mode=validation` runs the 200 s flight.
 # Values marked [R] are reconstructed (the thesis text stops in §3.3.1): see SPEC.md §3 and
 # docs/results/tethered_drone.md. [fix] marks a deliberate correction of a printed formula.
 model:
