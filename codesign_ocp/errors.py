@@ -1,4 +1,4 @@
-"""The package's exception types: one for user mistakes, so that a CLI prints a line, not a trace."""
+"""The package's exception types: user mistakes get their own, so a CLI prints a line."""
 
 from __future__ import annotations
 
