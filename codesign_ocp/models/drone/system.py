@@ -260,7 +260,14 @@ class TetheredDroneModel:
         chord = float(np.hypot(span, rise))
         lo, hi = chord / (1 + 10 * ks * dv[0] / ea), chord * 1.5  # from taut to slack
         if tension_gap(hi) > 0:
-            raise ValueError("design: the spring cannot balance the static tether tension")
+            # the gap is not monotone in the free length (a very slack tether hangs below the
+            # base and pulls harder again): take the first sign change on a grid
+            grid = np.linspace(lo, hi, 400)
+            vals = np.array([tension_gap(L) for L in grid])
+            k = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]
+            if not k.size:
+                raise ValueError("design: the spring cannot balance the static tether tension")
+            lo, hi = grid[k[0]], grid[k[0] + 1]
         l_free = brentq(tension_gap, lo, hi, xtol=1e-10)
         xi0, _, _ = tether.static_nodes(span, rise, l_free, p.tether, self.n_segments)
         return l_free, xi0

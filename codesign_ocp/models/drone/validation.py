@@ -23,7 +23,7 @@ from ...strategies.continuation import collocation_simulation_guess, trust_regio
 from . import station
 from .problem import DroneProblemConfig, model_parts
 from .station import DESIGN_NAMES
-from .system import CODESIGN_60S, Scenario, TetheredDroneModel, simulate
+from .system import CODESIGN_60S, Scenario, simulate
 
 
 def design_vector(design, tol: float = 1e-6) -> np.ndarray:
@@ -48,59 +48,15 @@ def design_vector(design, tol: float = 1e-6) -> np.ndarray:
     return d
 
 
-def _first_root_catenary(self, dv, p_ref):
-    """`TetheredDroneModel._balanced_catenary` with the first sign change of the tension gap
-    searched on a grid: the gap is not monotone in the free length (a very slack tether hangs
-    below the base and pulls harder again), so the original refuses designs with a soft spring
-    whose balance lies well inside its bracket (e.g. XII = 0.07 m, xsmax = 1 m)."""
-    from scipy.optimize import brentq
-
-    from . import tether as _t
-
-    try:
-        return _ORIGINAL_BALANCE(self, dv, p_ref)
-    except ValueError:
-        pass
-    p = self.params
-    d = p_ref - np.asarray(p.base, float)
-    span, rise = float(np.hypot(d[0], d[1])), float(d[2])
-    ea = p.tether.effective_EA(self.n_segments)
-    ks = float(station.spring_stiffness(dv[0], p.station))
-
-    def gap(L):
-        cat = _t.elastic_catenary(span, rise, L, p.tether.rho * p.tether.g, ea)
-        return np.linalg.norm(cat.f_start) - ks * 0.5 * float(
-            sum(station.thresholds(dv, L, p.station)))
-
-    chord = float(np.hypot(span, rise))
-    grid = np.linspace(chord / (1 + 10 * ks * dv[0] / ea), chord * 1.5, 400)
-    vals = np.array([gap(L) for L in grid])
-    k = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]
-    if not k.size:
-        raise ValueError("design: the spring cannot balance the static tether tension")
-    l_free = brentq(gap, grid[k[0]], grid[k[0] + 1], xtol=1e-10)
-    xi0, _, _ = _t.static_nodes(span, rise, l_free, p.tether, self.n_segments)
-    return l_free, xi0
-
-
-_ORIGINAL_BALANCE = TetheredDroneModel._balanced_catenary
-
-
 def validate(design, cfg: DroneProblemConfig | None = None, scenario: Scenario | None = None,
              segments: int = 51, law: str = "exact") -> dict:
     """Validated cost of a design: the dynamic `segments`-segment model, `law` switching.
 
-    The start is the model's static equilibrium, found with `_first_root_catenary` (patched
-    into TetheredDroneModel for the call only; see there)."""
+    The start is the model's static equilibrium."""
     cfg = cfg or DroneProblemConfig()
     sc = scenario or cfg.scenario
     t = time.perf_counter()
-    TetheredDroneModel._balanced_catenary = _first_root_catenary
-    try:
-        res = simulate(design_vector(design), sc, n_segments=segments, law=law,
-                       params=cfg.params)
-    finally:
-        TetheredDroneModel._balanced_catenary = _ORIGINAL_BALANCE
+    res = simulate(design_vector(design), sc, n_segments=segments, law=law, params=cfg.params)
     return {
         "design": dict(zip(DESIGN_NAMES, map(float, res.design))),
         "cost": res.cost,
