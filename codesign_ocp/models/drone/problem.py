@@ -93,20 +93,6 @@ class DroneProblemConfig:
         check_reach(self.scenario.reference.waypoints, self.params.base, self.params.station.L_tot)
 
 
-class SafeSmooth(Switching):
-    """The smooth law with softplus written as max(z, 0) + eps log1p(exp(-|z| / eps)).
-
-    switching.softplus branches with if_else, and CasADi evaluates both branches: exp(-z/eps)
-    overflows for z < -709 eps, and its derivative inf/inf = NaN leaks through the if_else
-    into Jacobians and Hessians (seen as NaN in cvodes' Jacobian and IPOPT's emergency mode).
-    This form never overflows; value and first and second derivatives are the same.
-    """
-
-    def max0(self, z, scale):
-        eps = scale / self.sharpness
-        return ca.fmax(z, 0) + eps * ca.log1p(ca.exp(-ca.fabs(z) / eps))
-
-
 # ------------------------------------------------------------------ quasi-static tether
 def catenary_end(H, VA, L, w, EA):
     """Planar end point (x, y) of the elastic catenary of unstretched length L from (0, 0)."""
@@ -264,7 +250,7 @@ def model_parts(cfg: DroneProblemConfig, sharpness) -> DroneModelParts:
     p = cfg.params
     if not cfg.stops:
         p = replace(p, station=replace(p.station, k_stop=1e-12))
-    sw = SafeSmooth("smooth", sharpness)
+    sw = Switching("smooth", sharpness)
     base = ca.DM(p.base)
     d = ca.SX.sym("design", len(DESIGN_NAMES))
     ref = ca.SX.sym("ref", len(REF_NAMES))

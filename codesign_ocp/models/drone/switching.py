@@ -17,8 +17,12 @@ Law = Literal["exact", "smooth"]
 
 
 def softplus(z: Num, eps: Num) -> Num:
-    """eps * log(1 + exp(z / eps)), written without overflow; -> max(z, 0) as eps -> 0."""
-    return ca.if_else(z > 0, z + eps * ca.log1p(ca.exp(-z / eps)), eps * ca.log1p(ca.exp(z / eps)))
+    """eps * log(1 + exp(z / eps)), written without overflow; -> max(z, 0) as eps -> 0.
+
+    No if_else: CasADi evaluates both branches, and an overflowing one leaks NaN into the
+    derivatives even where it is not selected.
+    """
+    return ca.fmax(z, 0) + eps * ca.log1p(ca.exp(-ca.fabs(z) / eps))
 
 
 @dataclass(frozen=True)
