@@ -186,9 +186,6 @@ class TranscribedNLP:
         self._end_args = [x0, xf, d, p, pb.final_time]
         self._model_args = args
 
-    def _applies(self, item, scenario: Scenario) -> bool:
-        return item.scenarios is None or scenario.name in item.scenarios
-
     # ---- assembly -----------------------------------------------------------------------
     def _assemble(self) -> None:
         pb = self.problem
@@ -362,7 +359,7 @@ class TranscribedNLP:
         )
 
         # path constraints at the grid points (and interior points if asked)
-        path = [c for c in pb.constraints if c.kind == "path" and self._applies(c, sc)]
+        path = [c for c in pb.constraints if c.kind == "path" and c.applies(sc.name)]
         p_start = len(G.table)
         if path:
             fp = ca.Function("path", self._model_args, [ca.vertcat(*[c.expr for c in path])])
@@ -381,7 +378,7 @@ class TranscribedNLP:
 
         # boundary constraints and Mayer terms
         x0, xf = Xp[:, 0], Xp[:, N]
-        bnd = [c for c in pb.constraints if c.kind == "boundary" and self._applies(c, sc)]
+        bnd = [c for c in pb.constraints if c.kind == "boundary" and c.applies(sc.name)]
         b_start = len(G.table)
         if bnd:
             fb = ca.Function("boundary", self._end_args, [ca.vertcat(*[c.expr for c in bnd])])
@@ -391,12 +388,12 @@ class TranscribedNLP:
         # cost terms of this scenario (term weight applied, scenario weight not)
         qsum = ca.sum2(quad) if self.lagrange_terms else ca.MX(0, 1)
         terms = [
-            c.weight * qsum[k] if self._applies(c, sc) else ca.MX(0)
+            c.weight * qsum[k] if c.applies(sc.name) else ca.MX(0)
             for k, c in enumerate(self.lagrange_terms)
         ]
         for c in self.mayer_terms:
             fm = ca.Function("mayer", self._end_args, [c.expr])
-            terms.append(c.weight * fm(x0, xf, D, Ps, T) if self._applies(c, sc) else ca.MX(0))
+            terms.append(c.weight * fm(x0, xf, D, Ps, T) if c.applies(sc.name) else ca.MX(0))
         lay = ScenarioLayout(
             sc,
             si,

@@ -78,6 +78,10 @@ class CostTerm:
     weight: float
     scenarios: tuple[str, ...] | None
 
+    def applies(self, scenario: str) -> bool:
+        """Whether the term holds in the scenario named (None: in every scenario)."""
+        return self.scenarios is None or scenario in self.scenarios
+
 
 @dataclass
 class Constraint:
@@ -92,6 +96,8 @@ class Constraint:
     @property
     def size(self) -> int:
         return int(self.expr.numel())
+
+    applies = CostTerm.applies
 
 
 DataSource = Callable[[np.ndarray], np.ndarray] | tuple[Sequence[float], Sequence[float]] | float

@@ -104,11 +104,7 @@ def simulate(
     x, u, t = problem.syms("state"), problem.syms("control"), problem.t
     d, p, w = problem.syms("design"), problem.parameter_syms(), problem.syms("data")
     rhs = problem.rhs()
-    lag = [
-        c
-        for c in problem.costs
-        if c.kind == "lagrange" and (c.scenarios is None or sc.name in c.scenarios)
-    ]
+    lag = [c for c in problem.costs if c.kind == "lagrange" and c.applies(sc.name)]
     L = ca.vertcat(*[c.weight * c.expr for c in lag]) if lag else ca.SX(0, 1)
     fb_names = set((feedback or {}).keys())
     for n in fb_names:
@@ -207,7 +203,7 @@ def simulate(
     terms = {c.name: float(Q[i, -1]) for i, c in enumerate(lag)} if lag else {}
     x0s, xfs = problem.boundary_syms()
     for c in problem.costs:
-        if c.kind == "mayer" and (c.scenarios is None or sc.name in c.scenarios):
+        if c.kind == "mayer" and c.applies(sc.name):
             fm = ca.Function("m", [x0s, xfs, d, p, problem.final_time], [c.weight * c.expr])
             terms[c.name] = float(fm(X[:, 0], X[:, -1], pnum[: d.numel()], pnum[d.numel() :], tf))
     return Simulation(

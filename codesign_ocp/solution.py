@@ -81,7 +81,7 @@ class Solution:
         for lay, tv in zip(nlp.layouts, terms):
             tv = np.array(tv).ravel()
             sc = lay.scenario
-            applies = [nlp._applies(c, sc) for c in nlp.lagrange_terms + nlp.mayer_terms]
+            applies = [c.applies(sc.name) for c in nlp.lagrange_terms + nlp.mayer_terms]
             self.objective_terms[sc.name] = {
                 n: float(x) for n, x, a in zip(names, tv, applies) if a
             }

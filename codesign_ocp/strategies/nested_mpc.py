@@ -27,10 +27,6 @@ from .nested import outer_search
 from .partial import _passive
 
 
-def _applies(item, scenario: str) -> bool:
-    return item.scenarios is None or scenario in item.scenarios
-
-
 class ClosedLoopMPC:
     """Closed-loop runs of every scenario of a problem under MPC, for given plant values."""
 
@@ -49,9 +45,9 @@ class ClosedLoopMPC:
             n_h = max(hold, int(math.ceil(round(horizon_s / h, 9) / hold)) * hold)
             wpb = copy.copy(pb)  # the same model and constraints, one window scenario
             wpb.constraints = [
-                c for c in pb.constraints if _applies(c, sc.name) and c.kind != "design"
+                c for c in pb.constraints if c.applies(sc.name) and c.kind != "design"
             ]
-            wpb.costs = [c for c in pb.costs if _applies(c, sc.name)]
+            wpb.costs = [c for c in pb.costs if c.applies(sc.name)]
             wpb.scenarios = [
                 Scenario(
                     sc.name,
