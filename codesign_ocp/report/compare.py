@@ -127,32 +127,40 @@ def run_all(
     on_done: Callable[[Outcome], None] | None = None,
 ) -> list[Outcome]:
     """Run each strategy on the file's problem (the file's strategy options apply to its own
-    strategy). A strategy that raises is recorded as failed; Ctrl-C stops the whole comparison."""
-    from ..strategies import STRATEGIES, run_strategy
+    strategy). The runs share one NLP set-up and passive solve (the first run's time includes
+    them). A strategy that raises is recorded as failed; Ctrl-C stops the whole comparison."""
+    from ..strategies import STRATEGIES
+    from ..strategies.base import shared_setups
 
     unknown = [r.strategy for r in runs if r.strategy not in STRATEGIES]
     if unknown:
         raise InputError(f"unknown strategy {unknown[0]!r}; registered: "
                          + ", ".join(STRATEGIES), location="--strategies")
     opts = dict(spec.solver_options if solver_options is None else solver_options)
-    out = []
-    for run in runs:
-        options = dict(spec.strategy_options) if run.strategy == spec.strategy else {}
-        options.update(dict(run.options))
-        t = time.perf_counter()
-        oc = Outcome(run)
-        try:
-            oc.result = run_strategy(run.strategy, spec.problem, spec.transcription, opts,
-                                     **options)
-        except (KeyboardInterrupt, InputError):
-            raise
-        except Exception as e:  # recorded, the other strategies still run
-            oc.error = f"{type(e).__name__}: {e}"
-        oc.wall_s = time.perf_counter() - t
-        out.append(oc)
-        if on_done is not None:
-            on_done(oc)
+    out: list[Outcome] = []
+    with shared_setups():
+        for run in runs:
+            out.append(_run_one(spec, run, opts))
+            if on_done is not None:
+                on_done(out[-1])
     return out
+
+
+def _run_one(spec: ProblemSpec, run: Run, opts: Mapping[str, Any]) -> Outcome:
+    from ..strategies import run_strategy
+
+    options = dict(spec.strategy_options) if run.strategy == spec.strategy else {}
+    options.update(dict(run.options))
+    t = time.perf_counter()
+    oc = Outcome(run)
+    try:
+        oc.result = run_strategy(run.strategy, spec.problem, spec.transcription, opts, **options)
+    except (KeyboardInterrupt, InputError):
+        raise
+    except Exception as e:  # recorded, the other strategies still run
+        oc.error = f"{type(e).__name__}: {e}"
+    oc.wall_s = time.perf_counter() - t
+    return oc
 
 
 # ---- evaluation ---------------------------------------------------------------------------------

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -119,6 +120,7 @@ class CoDesignSetup:
         transcription: Mapping[str, Any],
         solver_options: Mapping[str, Any],
         plant_group: str = "plant",
+        require_plant: bool = True,
     ) -> None:
         from ..nlp import TranscribedNLP
         from ..solver import Solver
@@ -130,8 +132,25 @@ class CoDesignSetup:
         self.solver = Solver(self.nlp, opts, expand=expand)
         self.plant = [v.name for v in problem.designs if v.group == plant_group]
         self.control = [v.name for v in problem.designs if v.group != plant_group]
-        if not self.plant:
+        if require_plant and not self.plant:
             raise ProblemError(f"this strategy needs design variables in group {plant_group!r}")
+        self._passive: dict[float, Solution] = {}
+
+    def passive(self, passive_input: float = 0.0, guess: Any = None) -> tuple[Solution, bool]:
+        """The plant-only solve with the control held passive (inputs at `passive_input`,
+        control parameters at their initial values), and whether it was reused: from the
+        default guess it is solved once per setup, since several strategies start from it."""
+        key = float(passive_input)
+        if guess is None and key in self._passive:
+            return self._passive[key], True
+        sol = self.solver.solve(
+            guess=guess,
+            fixed=self.initial(self.control),
+            fix_controls=passive_input if self.nlp.nu else None,
+        )
+        if guess is None:
+            self._passive[key] = sol
+        return sol, False
 
     def initial(self, names: list[str]) -> dict[str, float]:
         return {n: self.problem.variables[n].init for n in names}
@@ -139,3 +158,44 @@ class CoDesignSetup:
     @staticmethod
     def values(sol: Solution, names: list[str]) -> dict[str, float]:
         return {n: sol.design[n] for n in names}
+
+
+_SHARED: dict[tuple, CoDesignSetup] | None = None
+
+
+@contextmanager
+def shared_setups() -> Iterator[None]:
+    """Within this block, strategies run on the same problem, transcription and solver options
+    share one CoDesignSetup: one NLP build, one IPOPT set-up, one passive solve (used by
+    `codesign compare`, where each strategy would otherwise rebuild the same NLP)."""
+    global _SHARED
+    previous, _SHARED = _SHARED, {}
+    try:
+        yield
+    finally:
+        _SHARED = previous
+
+
+def setup_for(
+    problem: Problem,
+    transcription: Mapping[str, Any],
+    solver_options: Mapping[str, Any],
+    plant_group: str = "plant",
+    require_plant: bool = True,
+) -> CoDesignSetup:
+    """A CoDesignSetup for these arguments: a new one, or inside `shared_setups` the shared one."""
+    if _SHARED is None:
+        return CoDesignSetup(problem, transcription, solver_options, plant_group, require_plant)
+    key = (
+        id(problem),
+        repr(sorted(dict(transcription).items())),
+        repr(sorted(dict(solver_options).items())),
+        plant_group,
+    )
+    setup = _SHARED.get(key)
+    if setup is None:
+        setup = CoDesignSetup(problem, transcription, solver_options, plant_group, False)
+        _SHARED[key] = setup
+    if require_plant and not setup.plant:
+        raise ProblemError(f"this strategy needs design variables in group {plant_group!r}")
+    return setup

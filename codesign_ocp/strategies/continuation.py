@@ -98,8 +98,7 @@ def _box(setup: CoDesignSetup, design: dict, delta: float) -> dict:
     return out
 
 
-def _at_edge(setup: CoDesignSetup, design: dict, box: dict, rtol: float = 1e-3,
-             skip=()) -> bool:
+def _at_edge(setup: CoDesignSetup, design: dict, box: dict, rtol: float = 1e-3, skip=()) -> bool:
     """True if some design variable ends on an edge of its box that is not its own bound."""
     for v in setup.nlp.designs:
         if v.name in skip:
@@ -132,8 +131,9 @@ def trust_region_steps(
         box = _box(setup, cur.design, delta)
         for n, v in (fixed or {}).items():
             box[n] = (float(v), float(v))
-        trial = setup.solver.solve(guess=cur.w, design_bounds=box, parameters=params,
-                                   warm_start=cur if warm else None)
+        trial = setup.solver.solve(
+            guess=cur.w, design_bounds=box, parameters=params, warm_start=cur if warm else None
+        )
         stages.append(stage_summary(f"design step {k + 1} (box {delta:.3g})", trial))
         if trial.success and trial.objective <= cur.objective + 1e-9 * abs(cur.objective):
             cur = trial
@@ -201,7 +201,14 @@ def continuation(
     best = cur
     if design_step > 0 and cur.success:
         best, steps = trust_region_steps(
-            setup, cur, params, design_step, step_growth, step_shrink, min_step, max_steps,
+            setup,
+            cur,
+            params,
+            design_step,
+            step_growth,
+            step_shrink,
+            min_step,
+            max_steps,
             warm=warm,
         )
         stages += steps
@@ -215,8 +222,9 @@ def continuation(
     if continued or (best.success and design_step <= 0 and best is not cur):
         final = best
     else:  # the full problem from the last good point
-        final = solver.solve(guess=best.w, parameters=best_params,
-                             warm_start=best if warm and best.success else None)
+        final = solver.solve(
+            guess=best.w, parameters=best_params, warm_start=best if warm and best.success else None
+        )
         stages.append(stage_summary("full design bounds", final))
     sol: Solution = final
     # a problem may carry its own check of a design (e.g. re-simulation with a finer model)

@@ -19,8 +19,8 @@ from scipy.optimize import minimize
 
 from ..problem import Problem
 from ..solution import Solution
-from .base import CoDesignSetup, StrategyResult, register, stage_summary
-from .partial import _passive
+from .base import CoDesignSetup, StrategyResult, register, setup_for, stage_summary
+from .partial import passive_stage
 
 
 class InnerProblem:
@@ -164,11 +164,11 @@ def nested(
     outer_tol: float = 1e-9,
     **_: Any,
 ) -> StrategyResult:
-    setup = CoDesignSetup(problem, transcription, solver_options, plant_group)
+    setup = setup_for(problem, transcription, solver_options, plant_group)
     stages = []
     if start == "passive":
-        first = _passive(setup, passive_input, guess)
-        stages.append(stage_summary("plant (passive), outer start", first))
+        first, stage = passive_stage(setup, passive_input, guess, "plant (passive), outer start")
+        stages.append(stage)
     else:
         first = setup.solver.solve(guess=guess, fixed=setup.initial(setup.plant))
         stages.append(stage_summary("inner at the initial plant", first))

@@ -21,10 +21,10 @@ import numpy as np
 from ..errors import ProblemError
 from ..nlp import TranscribedNLP, evaluate_source
 from ..problem import Problem, Scenario
-from .base import CoDesignSetup, StrategyResult, register, stage_summary
+from .base import CoDesignSetup, StrategyResult, register, setup_for
 from .condensed_qp import CondensedQP
 from .nested import outer_search
-from .partial import _passive
+from .partial import passive_stage
 
 
 class ClosedLoopMPC:
@@ -131,10 +131,10 @@ def nested_mpc(
     qp_solver: str = "qpoases",
     **_: Any,
 ) -> StrategyResult:
-    setup = CoDesignSetup(problem, transcription, solver_options, plant_group)
+    setup = setup_for(problem, transcription, solver_options, plant_group)
     if setup.control:
         raise ProblemError("nested_mpc: control design variables are not supported (inputs only)")
-    first = _passive(setup, passive_input, guess)
+    first, first_stage = passive_stage(setup, passive_input, guess, "plant (passive), outer start")
     loop = ClosedLoopMPC(setup, horizon_s, gamma, qp_solver)
     stats = {"runs": 0, "qps": 0}
 
@@ -164,7 +164,7 @@ def nested_mpc(
     # the closed-loop point, evaluated as a Solution of the full NLP (no optimization)
     final = setup.solver.evaluate(w)
     stages = [
-        stage_summary("plant (passive), outer start", first),
+        first_stage,
         {
             "stage": f"outer (SLSQP, forward differences) over MPC runs, H = {horizon_s} s",
             "status": res.message,

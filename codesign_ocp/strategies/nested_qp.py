@@ -13,10 +13,10 @@ from typing import Any
 import numpy as np
 
 from ..problem import Problem
-from .base import CoDesignSetup, StrategyResult, register, stage_summary
+from .base import StrategyResult, register, setup_for, stage_summary
 from .condensed_qp import CondensedQP
 from .nested import outer_search
-from .partial import _passive
+from .partial import passive_stage
 
 
 @register("nested_qp")
@@ -34,9 +34,9 @@ def nested_qp(
     qp_solver: str = "qpoases",
     **_: Any,
 ) -> StrategyResult:
-    setup = CoDesignSetup(problem, transcription, solver_options, plant_group)
+    setup = setup_for(problem, transcription, solver_options, plant_group)
     nlp = setup.nlp
-    first = _passive(setup, passive_input, guess)
+    first, first_stage = passive_stage(setup, passive_input, guess, "plant (passive), outer start")
     plant_idx = np.array([nlp.design_index(n) for n in setup.plant])
     qp = CondensedQP(nlp, plant_idx, gamma, qp_solver)
     p = nlp.parameter_vector()
@@ -61,7 +61,7 @@ def nested_qp(
     # the final design, evaluated on the full NLP (plant fixed; inputs from the last QP)
     final = setup.solver.solve(guess=state["w"], fixed=plant)
     stages = [
-        stage_summary("plant (passive), outer start", first),
+        first_stage,
         {
             "stage": "outer (SLSQP) over condensed QPs",
             "status": res.message,

@@ -11,15 +11,19 @@ from typing import Any
 
 from ..problem import Problem
 from ..solution import Solution
-from .base import CoDesignSetup, StrategyResult, register, stage_summary
+from .base import CoDesignSetup, StrategyResult, register, setup_for, stage_summary
 
 
-def _passive(setup: CoDesignSetup, passive_input: float, guess: Any) -> Solution:
-    return setup.solver.solve(
-        guess=guess,
-        fixed=setup.initial(setup.control),
-        fix_controls=passive_input if setup.nlp.nu else None,
-    )
+def passive_stage(
+    setup: CoDesignSetup, passive_input: float, guess: Any, label: str = "plant (passive)"
+) -> tuple[Solution, dict]:
+    """The setup's passive solve and its stage record (marked reused, with no solve time, when
+    another strategy on the same setup already solved it)."""
+    sol, reused = setup.passive(passive_input, guess)
+    stage = stage_summary(label, sol)
+    if reused:
+        stage.update(reused=True, time_solve_s=0.0)
+    return sol, stage
 
 
 def _control_only(setup: CoDesignSetup, sol: Solution) -> Solution:
@@ -51,9 +55,9 @@ def passive(
     plant_group: str = "plant",
     **_: Any,
 ) -> StrategyResult:
-    setup = CoDesignSetup(problem, transcription, solver_options, plant_group)
-    sol = _passive(setup, passive_input, guess)
-    return _result("passive", sol, [stage_summary("plant (passive)", sol)])
+    setup = setup_for(problem, transcription, solver_options, plant_group)
+    sol, stage = passive_stage(setup, passive_input, guess)
+    return _result("passive", sol, [stage])
 
 
 @register("sequential")
@@ -66,12 +70,10 @@ def sequential(
     plant_group: str = "plant",
     **_: Any,
 ) -> StrategyResult:
-    setup = CoDesignSetup(problem, transcription, solver_options, plant_group)
-    s1 = _passive(setup, passive_input, guess)
+    setup = setup_for(problem, transcription, solver_options, plant_group)
+    s1, stage = passive_stage(setup, passive_input, guess)
     s2 = _control_only(setup, s1)
-    return _result(
-        "sequential", s2, [stage_summary("plant (passive)", s1), stage_summary("control", s2)]
-    )
+    return _result("sequential", s2, [stage, stage_summary("control", s2)])
 
 
 @register("iterative")
@@ -88,9 +90,9 @@ def iterative(
 ) -> StrategyResult:
     """Cycle 1 is the sequential strategy; each later cycle re-optimizes the plant for the
     current control, then the control for the new plant."""
-    setup = CoDesignSetup(problem, transcription, solver_options, plant_group)
-    sol = _passive(setup, passive_input, guess)
-    stages = [stage_summary("plant (passive)", sol)]
+    setup = setup_for(problem, transcription, solver_options, plant_group)
+    sol, stage = passive_stage(setup, passive_input, guess)
+    stages = [stage]
     sol = _control_only(setup, sol)
     stages.append(stage_summary("control, cycle 1", sol))
     best = sol

@@ -4,20 +4,16 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..nlp import TranscribedNLP
 from ..problem import Problem
-from ..solver import Solver
-from .base import StrategyResult, register, stage_summary
+from .base import StrategyResult, register, setup_for, stage_summary
 
 
 @register("simultaneous")
 def simultaneous(
     problem: Problem, transcription: dict, solver_options: dict, guess: Any = None, **_: Any
 ) -> StrategyResult:
-    opts = dict(solver_options)
-    expand = opts.pop("expand", False)
-    nlp = TranscribedNLP(problem, **transcription)
-    sol = Solver(nlp, opts, expand=expand).solve(guess=guess)
+    setup = setup_for(problem, transcription, solver_options, require_plant=False)
+    sol = setup.solver.solve(guess=guess)
     return StrategyResult(
         "simultaneous",
         sol,

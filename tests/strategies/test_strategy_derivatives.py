@@ -10,7 +10,7 @@ from codesign_ocp.strategies.base import CoDesignSetup
 from codesign_ocp.strategies.condensed_qp import CondensedQP
 from codesign_ocp.strategies.nested import InnerProblem
 from codesign_ocp.strategies.nested_mpc import ClosedLoopMPC
-from codesign_ocp.strategies.partial import _passive
+from codesign_ocp.strategies.partial import passive_stage
 
 OPTS = {"expand": True}
 
@@ -41,7 +41,7 @@ def test_condensed_qp_equals_inner_nlp_and_its_gradient_matches_finite_differenc
     p = small_suspension()
     setup = CoDesignSetup(p, {"scheme": "trapezoidal"}, OPTS)
     nlp = setup.nlp
-    first = _passive(setup, 0.0, None)
+    first, _ = passive_stage(setup, 0.0, None)
     idx = np.array([nlp.design_index(n) for n in setup.plant])
     qp = CondensedQP(nlp, idx)
     pv = nlp.parameter_vector()
@@ -72,7 +72,7 @@ def test_mpc_closed_loop_cost_falls_with_the_horizon_towards_the_optimal_control
     slow mode (about 0.1 s here) are myopic and need not be monotone."""
     p = small_suspension(hold=3)
     setup = CoDesignSetup(p, {"scheme": "trapezoidal"}, OPTS)
-    first = _passive(setup, 0.0, None)
+    first, _ = passive_stage(setup, 0.0, None)
     plant = {n: first.design[n] for n in setup.plant}
     optimum = setup.solver.solve(fixed=plant).objective
     runs = [ClosedLoopMPC(setup, H, 1000.0, "qpoases").run(plant) for H in (0.09, 0.18, 0.3)]

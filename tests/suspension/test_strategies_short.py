@@ -73,3 +73,22 @@ def test_compare_orderings_agree(short_outcomes):
     entries = [compare.entry(oc, problem, pub) for oc in short_outcomes.values()]
     checks = compare.orderings(entries)
     assert checks and all(c["holds"] for c in checks), [c for c in checks if not c["holds"]]
+
+
+def test_compare_shares_one_setup_and_one_passive_solve(short_outcomes):
+    """Inside `compare` the passive solve is done once; later strategies reuse it, and a strategy
+    run on its own (fresh NLP, fresh IPOPT) gives the same cost as in the shared run."""
+    from suspension_helpers import SHORT
+
+    from codesign_ocp.io import load_problem
+    from codesign_ocp.strategies import run_strategy
+
+    first = short_outcomes["passive"].result.stages[0]
+    assert not first.get("reused")
+    seq = short_outcomes["sequential"].result.stages[0]
+    assert seq["reused"] and seq["time_solve_s"] == 0.0
+    assert seq["objective"] == first["objective"]
+    spec = load_problem(SHORT)
+    alone = run_strategy("sequential", spec.problem, spec.transcription, spec.solver_options)
+    assert not alone.stages[0].get("reused")
+    assert alone.objective == pytest.approx(J(short_outcomes, "sequential"), rel=1e-7)
