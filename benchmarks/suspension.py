@@ -6,14 +6,18 @@ evaluation simulating both roads with a fixed-step RK4 at 1000 Hz (u held over 1
 road velocity from its cubic spline at the RK4 sub-steps), the cost by the trapezoidal rule on
 the samples, the state constraints as their maxima over the samples (one row per limit and road)
 and the nine plant constraints; gradients by forward differences with fmincon's step,
-sqrt(eps) max(|x|, 1) on variables scaled to [0, 1] (plant) and [-1, 1] (inputs). The 208
-simulations of one gradient are run as one batch (numpy over the batch), the equivalent of
-fmincon's `UseParallel` without its overhead (about 2 ms a simulation, like a JIT-compiled MATLAB
-loop); one simulation alone takes about 0.3 s in numpy, and that time multiplied by the
-simulations used is reported as the cost of an unbatched loop. Nothing else is given to it.
+sqrt(eps) max(|x|, 1) on variables scaled to [0, 1] (plant) and [-1, 1] (inputs). Nothing else
+is given to it. It runs twice:
+
+- unbatched, as written by a fmincon user: the objective simulates once per call, so one
+  forward-difference gradient is 208 simulations one after the other (fmincon's default). It is
+  stopped after `--unbatched-max-s` seconds; if its J is then still above ours, the time ratio
+  at equal J is at least that budget over our time (reported as a lower bound).
+- batched: the 208 simulations of one gradient as one numpy batch, the equivalent of fmincon's
+  `UseParallel` without its overhead (about 2 ms a simulation), run to convergence.
 
     python benchmarks/suspension.py [--strategies S ...] [--baseline-maxiter 400]
-        [--baseline-max-s 1800] [--skip-baseline]
+        [--baseline-max-s 1800] [--unbatched-max-s 900] [--skip-baseline]
 
 Writes benchmarks/results/suspension.json: per strategy J, status, iterations, time (set-up
 included) and solve time; the baseline's J, iterations, evaluations, time and status; the ratio
@@ -51,8 +55,9 @@ XI3_SCALE = 0.05  # ξ3 limits are compared in units of a typical stroke (as the
 class ShootingBaseline:
     """Single shooting: z = [plant scaled to [0, 1] (7), inputs / u_max (one block per road)]."""
 
-    def __init__(self, roads: list[Road], tf: float, rate_hz: float, hold: int, u_max: float):
-        self.roads, self.hold, self.u_max = roads, hold, u_max
+    def __init__(self, roads: list[Road], tf: float, rate_hz: float, hold: int, u_max: float,
+                 batched: bool = True):
+        self.roads, self.hold, self.u_max, self.batched = roads, hold, u_max, batched
         self.N = int(round(tf * rate_hz))
         self.h = tf / self.N
         self.nu = -(-self.N // hold)
@@ -133,7 +138,15 @@ class ShootingBaseline:
             J0, c0 = self._value(z)
             steps = FD_STEP * np.maximum(np.abs(z), 1.0)
             steps = np.where(z + steps > self._ub, -steps, steps)  # stay inside the bounds
-            J, c = self.evaluate(z + np.diag(steps))
+            if self.batched:
+                J, c = self.evaluate(z + np.diag(steps))
+            else:  # one simulation per objective call, as fmincon's finite differences do
+                J, c = np.zeros(z.size), np.zeros((z.size, c0.size))
+                for i in range(z.size):
+                    zi = z.copy()
+                    zi[i] += steps[i]
+                    Ji, ci = self.evaluate(zi)
+                    J[i], c[i] = Ji[0], ci[0]
             self._grads = {key: ((J - J0) / steps, ((c - c0) / steps[:, None]).T)}
         return self._grads[key]
 
@@ -143,10 +156,12 @@ class ShootingBaseline:
         self._ub = np.r_[np.ones(7), np.ones(self.n - 7)]
         t0 = time.perf_counter()
         history = []
+        budget = {"spent": False}
 
         def stop(intermediate_result):
             history.append((time.perf_counter() - t0, float(intermediate_result.fun)))
             if time.perf_counter() - t0 > max_s:
+                budget["spent"] = True
                 raise StopIteration
 
         res = minimize(
@@ -165,7 +180,8 @@ class ShootingBaseline:
         return {"J": float(J[0]), "max_violation": float(max(0.0, -c.min())),
                 "success": bool(res.success), "status": str(res.message),
                 "iterations": int(res.nit), "simulations": self.evaluations,
-                "time_s": elapsed, "z": res.x, "history": history}
+                "time_s": elapsed, "z": res.x, "history": history,
+                "stopped_by_time_budget": budget["spent"]}
 
 
 def strategy_times(spec, labels: list[str] | None) -> dict:
@@ -191,6 +207,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--strategies", nargs="+", help="default: every registered strategy")
     ap.add_argument("--baseline-maxiter", type=int, default=400)
     ap.add_argument("--baseline-max-s", type=float, default=1800.0)
+    ap.add_argument("--unbatched-max-s", type=float, default=900.0)
     ap.add_argument("--skip-baseline", action="store_true")
     ap.add_argument("--out", type=Path, default=RESULTS)
     args = ap.parse_args(argv)
@@ -216,56 +233,71 @@ def main(argv: list[str] | None = None) -> int:
         from codesign_ocp.models.suspension_problem import config_from_file
 
         cfg = config_from_file(spec.config)
-        base = ShootingBaseline(cfg.roads, cfg.tf, cfg.rate_hz, cfg.hold, cfg.u_max)
-        x0 = np.array([v.init for v in spec.problem.designs])
-        z0 = base.z_of(x0, {r.name: np.zeros(base.N) for r in cfg.roads})
-        print(f"single-shooting SLSQP baseline, {base.n} variables "
-              f"(at most {args.baseline_maxiter} iterations, {args.baseline_max_s:g} s)",
-              flush=True)
-        t = time.perf_counter()
-        for _ in range(10):  # one simulation at a time, as an unbatched FD loop would run them
-            base.evaluate(z0)
-        per_sim = (time.perf_counter() - t) / 10
-        base.evaluations = 0
-        b = base.solve(z0, args.baseline_maxiter, args.baseline_max_s)
-        print(f"  J = {b['J']:.6g} after {b['iterations']} iterations, {b['time_s']:.1f} s: "
-              f"{b['status']}", flush=True)
-        entry = {k: v for k, v in b.items() if k not in ("z", "history")}
-        entry["time_per_single_simulation_s"] = per_sim
-        entry["time_unbatched_estimate_s"] = per_sim * b["simulations"]
-        entry["history"] = b["history"][:: max(1, len(b["history"]) // 50)]
-        entry["method"] = ("scipy SLSQP, fixed-step RK4 at the grid rate, forward differences "
-                           "(step sqrt(eps) max(|z|, 1)), state constraints as maxima over the "
-                           "samples, start: mid-range plant, zero inputs")
-        xpb = base.lo + b["z"][:7] * (base.hi - base.lo)
-        entry["design"] = dict(zip(q.PLANT_NAMES, map(float, xpb)))
-        dq = q.derived(xpb, C)
-        entry["derived"] = {"ks": float(dq["ks"]), "cs": float(dq["cs"])}
-        result["baseline"] = entry
-        if sim and sim["solution"] is not None:
-            sol = sim["solution"]
-            xp = np.array([sol.design[n] for n in q.PLANT_NAMES])
-            zs = base.z_of(xp, {r: tr.controls["u"] for r, tr in sol.scenarios.items()})
-            Js, cs_ = base.evaluate(zs)
-            result["simultaneous_in_baseline_objective"] = {
-                "J": float(Js[0]), "max_violation": float(max(0.0, -cs_.min())),
-                "note": "the simultaneous optimum's plant and inputs through the baseline's RK4 "
-                        "objective and constraints",
-            }
-            result["ratio"] = {
-                "baseline_time_over_simultaneous_time": b["time_s"] / sim["time_s"],
-                "baseline_time_over_simultaneous_solve_time": b["time_s"] / sim["solve_time_s"],
-                "unbatched_baseline_estimate_over_simultaneous_time":
-                    entry["time_unbatched_estimate_s"] / sim["time_s"],
-                "J_baseline_minus_J_simultaneous_rk4": b["J"] - float(Js[0]),
-            }
-            print(f"  simultaneous through the baseline's objective: J = {Js[0]:.6g}; time "
-                  f"ratio {result['ratio']['baseline_time_over_simultaneous_time']:.0f}x",
-                  flush=True)
+        modes = {"unbatched": (False, args.unbatched_max_s), "batched": (True, args.baseline_max_s)}
+        for mode, (batched, max_s) in modes.items():
+            base = ShootingBaseline(cfg.roads, cfg.tf, cfg.rate_hz, cfg.hold, cfg.u_max, batched)
+            entry, z = run_baseline(base, spec, cfg, args.baseline_maxiter, max_s, mode)
+            result[f"baseline_{mode}"] = entry
+            if sim and sim["solution"] is not None:
+                result[f"ratio_{mode}"] = ratios(base, entry, sim, result)
     result["machine"]["load_average_at_end"] = os.getloadavg()
     write_json(args.out, compare_jsonable(result))
     print(f"written {args.out}")
     return 0
+
+
+def run_baseline(base: ShootingBaseline, spec, cfg, maxiter: int, max_s: float, mode: str):
+    """Solve with the baseline from the mid-range plant and zero inputs; its record and z."""
+    x0 = np.array([v.init for v in spec.problem.designs])
+    z0 = base.z_of(x0, {r.name: np.zeros(base.N) for r in cfg.roads})
+    print(f"single-shooting SLSQP baseline ({mode}), {base.n} variables "
+          f"(at most {maxiter} iterations, {max_s:g} s)", flush=True)
+    t = time.perf_counter()
+    for _ in range(10):  # one simulation at a time
+        base.evaluate(z0)
+    per_sim = (time.perf_counter() - t) / 10
+    base.evaluations = 0
+    b = base.solve(z0, maxiter, max_s)
+    print(f"  J = {b['J']:.6g} after {b['iterations']} iterations, {b['time_s']:.1f} s: "
+          f"{b['status']}", flush=True)
+    entry = {k: v for k, v in b.items() if k not in ("z", "history")}
+    entry["time_per_single_simulation_s"] = per_sim
+    entry["history"] = b["history"][:: max(1, len(b["history"]) // 50)]
+    entry["method"] = ("scipy SLSQP, fixed-step RK4 at the grid rate, forward differences "
+                       "(step sqrt(eps) max(|z|, 1)), state constraints as maxima over the "
+                       "samples, start: mid-range plant, zero inputs; gradient simulations "
+                       + ("batched in numpy" if base.batched else "one at a time"))
+    xpb = base.lo + b["z"][:7] * (base.hi - base.lo)
+    entry["design"] = dict(zip(q.PLANT_NAMES, map(float, xpb)))
+    dq = q.derived(xpb, C)
+    entry["derived"] = {"ks": float(dq["ks"]), "cs": float(dq["cs"])}
+    return entry, b["z"]
+
+
+def ratios(base: ShootingBaseline, entry: dict, sim: dict, result: dict) -> dict:
+    """Time ratios against the simultaneous strategy, with both optima through the baseline's
+    own RK4 objective (equal footing for "equal or better J")."""
+    sol = sim["solution"]
+    xp = np.array([sol.design[n] for n in q.PLANT_NAMES])
+    zs = base.z_of(xp, {r: tr.controls["u"] for r, tr in sol.scenarios.items()})
+    Js, cs_ = base.evaluate(zs)
+    result["simultaneous_in_baseline_objective"] = {
+        "J": float(Js[0]), "max_violation": float(max(0.0, -cs_.min())),
+        "note": "the simultaneous optimum's plant and inputs through the baseline's RK4 "
+                "objective and constraints",
+    }
+    gap = entry["J"] - float(Js[0])
+    out = {
+        "baseline_time_over_simultaneous_time": entry["time_s"] / sim["time_s"],
+        "baseline_time_over_simultaneous_solve_time": entry["time_s"] / sim["solve_time_s"],
+        "J_baseline_minus_J_simultaneous_rk4": gap,
+        "simultaneous_J_equal_or_better": gap >= -1e-6 * abs(float(Js[0])),
+        "is_lower_bound": bool(entry["stopped_by_time_budget"] and gap > 0),
+    }
+    kind = "at least " if out["is_lower_bound"] else ""
+    print(f"  simultaneous through the baseline's objective: J = {Js[0]:.6g}; time ratio "
+          f"{kind}{out['baseline_time_over_simultaneous_time']:.0f}x", flush=True)
+    return out
 
 
 def compare_jsonable(d):

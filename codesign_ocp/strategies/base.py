@@ -83,15 +83,22 @@ def run_strategy(
     solver_options: Mapping[str, Any] | None = None,
     **options: Any,
 ) -> StrategyResult:
-    """Run the strategy `name` on `problem` (transcription: scheme, degree; IPOPT options)."""
+    """Run the strategy `name` on `problem` (transcription: scheme, degree; IPOPT options).
+
+    BLAS runs on one thread: the strategies' dense products are small (condensed QPs, MPC
+    windows), and OpenBLAS's threads waiting for a busy core made them up to 100x slower.
+    """
     fn = STRATEGIES.get(name)
     if fn is None:
         raise ProblemError(f"unknown strategy {name!r}; choose one of " + ", ".join(STRATEGIES))
+    from threadpoolctl import threadpool_limits
+
     from ..solver import SolveInterrupted
 
     t = time.perf_counter()
     try:
-        res = fn(problem, dict(transcription or {}), dict(solver_options or {}), **options)
+        with threadpool_limits(limits=1, user_api="blas"):
+            res = fn(problem, dict(transcription or {}), dict(solver_options or {}), **options)
     except SolveInterrupted as stop:  # Ctrl-C: keep what the interrupted solve had reached
         sol = stop.solution
         res = StrategyResult(

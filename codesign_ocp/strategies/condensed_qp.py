@@ -70,7 +70,7 @@ class CondensedQP:
         nlp: TranscribedNLP,
         plant_idx: np.ndarray,
         gamma: float = 1000.0,
-        qp_solver: str = "qpoases",
+        qp_solver: str = "daqp",
         qp_options: dict | None = None,
     ) -> None:
         self.nlp, self.gamma = nlp, gamma
@@ -86,9 +86,21 @@ class CondensedQP:
         blocks += [np.arange(lay.Xc.start, lay.Xc.stop) for lay in nlp.layouts]
         self.state_all = np.concatenate(blocks) if blocks else np.zeros(0, int)
         self.qp_solver = qp_solver
-        self.qp_options = {"printLevel": "none"} if qp_solver == "qpoases" else {}
+        self.qp_options = dict(QP_DEFAULTS.get(qp_solver, {}))
         self.qp_options.update(qp_options or {})
-        self._qp_cache: dict = {}
+        self.fallbacks = 0  # QPs that the chosen solver failed and qpOASES solved
+        self._offset_maps: dict[int, ca.Function] = {}
+
+    def offsets(self, W: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Constraints and objective gradient at the columns of W with those of P, in one call
+        of an expanded (SX) map over the columns."""
+        n = P.shape[1]
+        if n not in self._offset_maps:
+            w, p = self.nlp.w, self.nlp.P
+            f = ca.Function("offsets", [w, p], [self.nlp.g, ca.gradient(self.nlp.f_obj, w)])
+            self._offset_maps[n] = f.expand().map(n)
+        G, Gr = self._offset_maps[n](W, P)
+        return np.array(G), np.array(Gr)
 
     # -------------------------------------------------------------------------------------
     def condense(
@@ -174,14 +186,12 @@ class CondensedQP:
         )
         uba = np.concatenate([hi[up], np.full(dn.sum(), np.inf), hi[hard]])
         lba = np.concatenate([np.full(up.sum(), -np.inf), lo[dn], lo[hard]])
-        Hq = np.zeros((n_v + 1, n_v + 1))
-        Hq[:n_v, :n_v] = c.Hr
+        Hq = slack_hessian(c.Hr)
         gq = np.concatenate([cr, [self.gamma]])
         lbx = np.concatenate([lbw[v_idx] - w0[v_idx], [0.0]])
         ubx = np.concatenate([ubw[v_idx] - w0[v_idx], [np.inf]])
         solver = self._qp(Hq.shape[0], rows.shape[0])
-        res = solver(h=Hq, g=gq, a=rows, lba=lba, uba=uba, lbx=lbx, ubx=ubx)
-        st = solver.stats()
+        res, st = self.call(solver, h=Hq, g=gq, a=rows, lba=lba, uba=uba, lbx=lbx, ubx=ubx)
         y = np.array(res["x"]).ravel()
         dv, alpha = y[:n_v], float(y[n_v])
         dz = c.T @ dv + tz
@@ -226,15 +236,147 @@ class CondensedQP:
         grad = np.array(self._grad(w, p)).ravel()
         return grad[self.plant_idx] + J[:, self.plant_idx].T @ lam_g
 
-    def _qp(self, n: int, m: int) -> ca.Function:
-        key = (n, m)
-        if key not in self._qp_cache:
-            hs = ca.Sparsity.dense(n, n)
-            as_ = ca.Sparsity.dense(m, n)
-            self._qp_cache[key] = ca.conic(
-                "inner_qp",
-                self.qp_solver,
-                {"h": hs, "a": as_},
-                {"error_on_fail": False, **self.qp_options},
-            )
-        return self._qp_cache[key]
+    def _qp(self, n: int, m: int, solver: str | None = None) -> ca.Function:
+        """A new dense QP solver. Not reused across QPs with other matrices: CasADi's qpOASES
+        hot-starts from its last working set, which for another plant's matrices took up to
+        2000 active-set iterations where a fresh start takes 300 (measured on thesis.yaml)."""
+        name = solver or self.qp_solver
+        opts = self.qp_options if name == self.qp_solver else QP_DEFAULTS.get(name, {})
+        return ca.conic(
+            "inner_qp",
+            name,
+            {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity.dense(m, n)},
+            {"error_on_fail": False, **opts},
+        )
+
+    def call(self, solver: ca.Function, **args) -> tuple[dict, dict]:
+        """Solve one QP (bounds clipped to +-1e20, as some solvers do not take inf); if the
+        solver fails, solve it again with qpOASES (counted in `fallbacks`)."""
+        for k in ("lba", "uba", "lbx", "ubx"):
+            if isinstance(args[k], np.ndarray):
+                args[k] = np.clip(args[k], -INF, INF)
+        res = solver(**args)
+        st = solver.stats()
+        if not st.get("success", True) and self.qp_solver != "qpoases":
+            self.fallbacks += 1
+            n, m = args["a"].shape[1], args["a"].shape[0]
+            backup = self._qp(n, m, "qpoases")
+            res = backup(**args)
+            st = backup.stats()
+        return res, st
+
+
+#: solver options that make the condensed QPs solve to the precision the envelope gradient needs
+QP_DEFAULTS: dict[str, dict] = {
+    "qpoases": {"printLevel": "none"},
+    "daqp": {"daqp": {"primal_tol": 1e-10}},
+}
+#: a large finite bound in place of inf
+INF = 1e20
+#: curvature of the slack: 1/2 * 1e-6 * alpha^2 beside gamma * alpha makes the QP strictly
+#: convex (DAQP needs it; below 1e-9 relative on alpha > 0, nothing at alpha = 0)
+SLACK_CURVATURE = 1e-6
+
+
+def slack_hessian(Hr: np.ndarray) -> np.ndarray:
+    """The Hessian of the QP in (dv, alpha)."""
+    n_v = Hr.shape[0]
+    Hq = np.zeros((n_v + 1, n_v + 1))
+    Hq[:n_v, :n_v] = Hr
+    Hq[n_v, n_v] = SLACK_CURVATURE
+    return Hq
+
+
+class OffsetFamily:
+    """The condensed QPs of one fixed plant for a family of parameter vectors (MPC windows over
+    different data) and initial states x0: built once, solved many times.
+
+    For a linear-quadratic inner problem, data and x0 enter only as offsets, so the QP matrices
+    are those of one condensing and each QP's vectors are affine in x0:
+    g(w, P_j) = g(w_ref, P_j) + J (w - w_ref), grad f likewise with the Hessian. The offsets
+    at w_ref for all the family's parameter vectors are evaluated in one mapped call.
+    """
+
+    def __init__(
+        self,
+        qp: CondensedQP,
+        w_ref: np.ndarray,
+        P: np.ndarray,
+        lbw: np.ndarray,
+        ubw: np.ndarray,
+        lbg: np.ndarray,
+        ubg: np.ndarray,
+        x0_idx: np.ndarray,
+    ) -> None:
+        self.qp, self.x0_idx = qp, np.asarray(x0_idx, int)
+        self.w_ref = w_ref.copy()
+        self.w_ref[self.x0_idx] = 0.0
+        n = P.shape[1]
+        c = qp.condense(self.w_ref, P[:, 0], lbw, ubw, lbg, ubg)
+        self.c = c
+        W = np.repeat(self.w_ref[:, None], n, axis=1)
+        G, Gr = qp.offsets(W, P)  # at w_ref, one column per member
+        H = _sparse(qp._hess(self.w_ref, P[:, 0])).tocsr()
+        Jx = c.J[:, self.x0_idx].toarray()
+        Hx = H[:, self.x0_idx].toarray()
+        n_v, zi, sb = c.v_idx.size, c.zi, c.sb
+        # t0 = T0[:, j] + Tx x0 ; tz = [t0; 0]
+        T0 = -c.lu.solve(G[c.eq] - lbg[c.eq, None])
+        Tx = -c.lu.solve(Jx[c.eq])
+        TZ0 = np.vstack([T0, np.zeros((n_v, n))])
+        TZx = np.vstack([Tx, np.zeros((n_v, Tx.shape[1]))])
+        # cr = CR[:, j] + Cx x0 ; a = A0[:, j] + Ax x0
+        self.CR = c.T.T @ (Gr[zi] + c.Hzz @ TZ0)
+        self.Cx = c.T.T @ (Hx[zi] + c.Hzz @ TZx)
+        JI = c.JI
+        self.A0 = np.vstack([G[c.ineq] + JI @ TZ0, self.w_ref[c.s_idx][sb, None] + T0[sb]])
+        self.Ax = np.vstack([Jx[c.ineq] + JI @ TZx, Tx[sb]])
+        self.TZ0, self.TZx = TZ0, TZx
+        lo_b = np.concatenate([lbg[c.ineq], lbw[c.s_idx][sb]])
+        hi_b = np.concatenate([ubg[c.ineq], ubw[c.s_idx][sb]])
+        self.lo_b, self.hi_b = lo_b, hi_b
+        hard = lo_b == hi_b
+        self.up, self.dn, self.hard = np.isfinite(hi_b) & ~hard, np.isfinite(lo_b) & ~hard, hard
+        A = c.A
+        self.rows = np.vstack(
+            [
+                np.hstack([A[self.up], -np.ones((self.up.sum(), 1))]),
+                np.hstack([A[self.dn], np.ones((self.dn.sum(), 1))]),
+                np.hstack([A[hard], np.zeros((hard.sum(), 1))]),
+            ]
+        )
+        self.Hq = slack_hessian(c.Hr)
+        lbx = np.concatenate([lbw[c.v_idx] - self.w_ref[c.v_idx], [0.0]])
+        ubx = np.concatenate([ubw[c.v_idx] - self.w_ref[c.v_idx], [np.inf]])
+        self.lbx, self.ubx = np.clip(lbx, -INF, INF), np.clip(ubx, -INF, INF)
+        self.solver = qp._qp(self.Hq.shape[0], self.rows.shape[0])  # hot-started: same matrices
+        # converted once: numpy -> DM of the matrices costs more than a hot-started solve
+        self._Hq, self._rows = ca.DM(self.Hq), ca.DM(self.rows)
+        self._lbx, self._ubx = ca.DM(self.lbx), ca.DM(self.ubx)
+
+    def solve(self, j: int, x0: np.ndarray) -> tuple[np.ndarray, float]:
+        """The window point (scaled) of member j from initial state x0 (scaled), and alpha."""
+        c, n_v = self.c, self.c.v_idx.size
+        cr = self.CR[:, j] + self.Cx @ x0
+        a = self.A0[:, j] + self.Ax @ x0
+        lo, hi = self.lo_b - a, self.hi_b - a
+        up, dn, hard = self.up, self.dn, self.hard
+        uba = np.concatenate([hi[up], np.full(dn.sum(), np.inf), hi[hard]])
+        lba = np.concatenate([np.full(up.sum(), -np.inf), lo[dn], lo[hard]])
+        gq = np.concatenate([cr, [self.qp.gamma]])
+        res, _ = self.qp.call(
+            self.solver,
+            h=self._Hq,
+            g=gq,
+            a=self._rows,
+            lba=lba,
+            uba=uba,
+            lbx=self._lbx,
+            ubx=self._ubx,
+        )
+        y = np.array(res["x"]).ravel()
+        dz = c.T @ y[:n_v] + self.TZ0[:, j] + self.TZx @ x0
+        w = self.w_ref.copy()
+        w[self.x0_idx] = x0
+        w[c.zi] += dz
+        return w, float(y[n_v])

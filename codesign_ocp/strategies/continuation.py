@@ -14,8 +14,10 @@ solved in stages:
 2. ``design_step`` > 0: trust-region steps on the design — each solve lets every design
    variable move by at most ``design_step`` x its bound range around the last design; a
    successful step that ends at the edge of its box grows the box (x ``step_growth``), a failed
-   one shrinks it (x ``step_shrink``); each solve is an IPOPT warm start from the last
-   (point and multipliers; ``warm: false`` for cold starts); it stops when a step ends inside
+   one shrinks it (x ``step_shrink``), the box never exceeding ``max_design_step``; each
+   solve is an IPOPT warm start from the last (point and multipliers; ``warm: false`` for
+   cold starts) capped at ``step_max_iter`` IPOPT iterations if given (a step that needs more
+   counts as failed: cheaper than a long restoration phase); it stops when a step ends inside
    its box (a local optimum of the full problem) or after ``max_steps``;
 3. ``parameter`` / ``values``: a continuation in one NLP parameter (a smoothing sharpness),
    each solve warm-started from the last; stages 1–2 run at ``values[0]``;
@@ -122,16 +124,20 @@ def trust_region_steps(
     max_steps: int = 40,
     fixed: dict | None = None,
     warm: bool = False,
+    max_design_step: float = 1.0,
+    step_solver=None,
 ) -> tuple[Solution, list[dict]]:
     """Solves with every free design variable in a box around the last design (see the module
-    text); `fixed` designs stay put. Returns the last successful solution and the stages."""
+    text); `fixed` designs stay put. Returns the last successful solution and the stages.
+    `step_solver`: the Solver of the steps (default: the setup's)."""
     stages = []
-    delta = float(design_step)
+    solver = step_solver or setup.solver
+    delta = min(float(design_step), float(max_design_step))
     for k in range(int(max_steps)):
         box = _box(setup, cur.design, delta)
         for n, v in (fixed or {}).items():
             box[n] = (float(v), float(v))
-        trial = setup.solver.solve(
+        trial = solver.solve(
             guess=cur.w, design_bounds=box, parameters=params, warm_start=cur if warm else None
         )
         stages.append(stage_summary(f"design step {k + 1} (box {delta:.3g})", trial))
@@ -139,7 +145,7 @@ def trust_region_steps(
             cur = trial
             if not _at_edge(setup, cur.design, box, skip=tuple(fixed or ())):
                 break
-            delta = min(delta * step_growth, 1.0)
+            delta = min(delta * step_growth, float(max_design_step), 1.0)
         else:
             delta *= step_shrink
             if delta < min_step:
@@ -165,10 +171,23 @@ def continuation(
     validate: bool = True,
     warm: bool = True,
     fixed_start: bool = True,
+    max_design_step: float = 1.0,
+    step_max_iter: int | None = None,
     **_: Any,
 ) -> StrategyResult:
     setup = CoDesignSetup(problem, transcription, solver_options)
     solver, nlp = setup.solver, setup.nlp
+    step_solver = None
+    if step_max_iter is not None:
+        from ..solver import Solver
+
+        if int(step_max_iter) != step_max_iter or step_max_iter < 1:
+            raise ProblemError(
+                f"continuation: step_max_iter must be a positive integer, got {step_max_iter!r}"
+            )
+        opts = dict(solver_options or {})
+        expand = bool(opts.pop("expand", False))
+        step_solver = Solver(nlp, {**opts, "max_iter": int(step_max_iter)}, expand=expand)
     values = list(values or [])
     if parameter is not None:
         if parameter not in {v.name for v in nlp.params}:
@@ -210,6 +229,8 @@ def continuation(
             min_step,
             max_steps,
             warm=warm,
+            max_design_step=max_design_step,
+            step_solver=step_solver,
         )
         stages += steps
     best_params, continued = dict(params), False

@@ -124,14 +124,27 @@ class OuterBox:
         ]
 
 
-def outer_search(setup: CoDesignSetup, fun, x0: np.ndarray, max_outer: int, outer_tol: float):
+def outer_search(
+    setup: CoDesignSetup,
+    fun,
+    x0: np.ndarray,
+    max_outer: int,
+    outer_tol: float,
+    gradient=None,
+):
     """SLSQP over the plant (scaled by its bounds) from x0, with the plant-only design
-    constraints; fun(xp) -> (J, dJ/dxp). Returns scipy's result and the plant found."""
+    constraints. fun(xp) -> (J, dJ/dxp); or, with `gradient`, fun(xp) -> J and gradient(xp) ->
+    dJ/dxp, so that line-search points cost no gradient. Returns scipy's result and the plant."""
     box = outer_box(setup.problem, setup.plant)
+    if gradient is None:
+        f, jac = (lambda z: box.wrap(fun, z)), True
+    else:
+        f = lambda z: fun(box.from_z(z))  # noqa: E731
+        jac = lambda z: gradient(box.from_z(z)) * box.span  # noqa: E731
     res = minimize(
-        lambda z: box.wrap(fun, z),
+        f,
         box.to_z(x0),
-        jac=True,
+        jac=jac,
         method="SLSQP",
         bounds=box.bounds,
         constraints=box.constraints(plant_only_constraints(setup)),

@@ -6,8 +6,13 @@ it, from the current state; the first block of its inputs is applied, and the pl
 by the transcription's own equations — the window's plan over its first block, which sees the
 plant's model and data — so that the closed-loop cost is the full problem's cost of that
 trajectory (the assembled run satisfies the full NLP's defects). The outer search over the plant
-(SLSQP with forward-difference gradients: the closed-loop cost has no exact sensitivity)
+(SLSQP with forward-difference gradients: the closed-loop cost has no exact sensitivity; they
+are computed only at the points SLSQP asks a gradient for, not at its line-search points)
 minimizes the closed-loop cost.
+
+Speed: for a plant, the windows' QPs share their matrices (an LQ inner problem sees the data and
+the current state as offsets only), so a run builds them once (`OffsetFamily`) and qpOASES
+hot-starts each window from the last one's working set.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ from ..errors import ProblemError
 from ..nlp import TranscribedNLP, evaluate_source
 from ..problem import Problem, Scenario
 from .base import CoDesignSetup, StrategyResult, register, setup_for
-from .condensed_qp import CondensedQP
+from .condensed_qp import CondensedQP, OffsetFamily
 from .nested import outer_search
 from .partial import passive_stage
 
@@ -63,6 +68,18 @@ class ClosedLoopMPC:
             pidx = np.array([wnlp.design_index(n) for n in setup.plant])
             self.windows.append((lay, wnlp, CondensedQP(wnlp, pidx, gamma, qp_solver), hold))
 
+    @staticmethod
+    def _window_parameters(wnlp: TranscribedNLP, sc: Scenario, t_start: float) -> np.ndarray:
+        """The window's parameter vector: the scenario's data seen from t_start on."""
+        shift = t_start - sc.t0
+        data = {
+            v.name: (
+                lambda t, s=sc.data[v.name], d=shift: evaluate_source(s, np.asarray(t) + d, "data")
+            )
+            for v in wnlp.data_inputs
+        }
+        return wnlp.parameter_vector(data={sc.name: data} if data else None)
+
     def run(self, design: dict[str, float]) -> tuple[np.ndarray, float, int]:
         """Closed-loop runs for `design`: the full NLP point, its objective, the QP count."""
         nlp = self.nlp
@@ -78,37 +95,33 @@ class ClosedLoopMPC:
                 lbw[k] = ubw[k] = v / wnlp.w_scale[k]
             wlay = wnlp.layouts[0]
             x0_idx = np.arange(wlay.X.start, wlay.X.start + nlp.nx)
+            lbw[x0_idx] = ubw[x0_idx] = 0.0  # fixed; the values come with each window
+            starts = list(range(0, sc.N, hold))
+            P = np.column_stack([self._window_parameters(wnlp, sc, grid[k0]) for k0 in starts])
+            family = OffsetFamily(
+                qp,
+                np.clip(wnlp.initial_guess(), lbw, ubw),
+                P,
+                lbw,
+                ubw,
+                wnlp.lbg,
+                wnlp.ubg,
+                x0_idx,
+            )
             X = np.zeros((nlp.nx, sc.N + 1))
             X[:, 0] = [sc.initial.get(v.name, v.init) for v in nlp.states]
             Xc = np.zeros((nlp.nx, nlp.transcription.n_interior, sc.N))
             U = np.zeros((nlp.nu, sc.N))
-            w0 = np.clip(wnlp.initial_guess(), lbw, ubw)
-            condensed = None
-            for k0 in range(0, sc.N, hold):
-                shift = grid[k0] - sc.t0
-                data = {
-                    v.name: (
-                        lambda t, s=sc.data[v.name], d=shift: evaluate_source(
-                            s, np.asarray(t) + d, "data"
-                        )
-                    )
-                    for v in nlp.data_inputs
-                }
-                pw = wnlp.parameter_vector(data={sc.name: data} if data else None)
-                lbw[x0_idx] = ubw[x0_idx] = X[:, k0] / wnlp.x_scale
-                w0[x0_idx] = lbw[x0_idx]
-                if condensed is None:
-                    condensed = qp.condense(w0, pw, lbw, ubw, wnlp.lbg, wnlp.ubg)
-                res = qp.solve(w0, pw, lbw, ubw, wnlp.lbg, wnlp.ubg, condensed)
+            for j, k0 in enumerate(starts):
+                w_win, _ = family.solve(j, X[:, k0] / wnlp.x_scale)
                 n_qp += 1
                 # apply the plan's first block: over it the window sees the plant's own model
                 # and data, so its states are the plant's response, exactly
-                plan = wnlp.unpack(res.w)["scenarios"][sc.name]
+                plan = wnlp.unpack(w_win)["scenarios"][sc.name]
                 k1 = min(k0 + hold, sc.N)
                 U[:, k0:k1] = wnlp.control_on_intervals(wlay, plan["U"])[:, : k1 - k0]
                 X[:, k0 + 1 : k1 + 1] = plan["X"][:, 1 : k1 - k0 + 1]
                 Xc[:, :, k0:k1] = plan["Xc"][:, :, : k1 - k0]
-                w0 = res.w  # the next window starts from this one's plan
             blocks = [U[j, :: c.hold] for j, c in enumerate(nlp.controls)]
             scen[sc.name] = {"tf": sc.tf, "X": X, "Xc": Xc, "U": blocks}
         w = nlp.pack(dvec, scen)
@@ -138,16 +151,21 @@ def nested_mpc(
     loop = ClosedLoopMPC(setup, horizon_s, gamma, qp_solver)
     stats = {"runs": 0, "qps": 0}
 
+    memo: dict[bytes, float] = {}
+
     def cost(x: np.ndarray) -> float:
-        _, f, n = loop.run(dict(zip(setup.plant, map(float, x))))
-        stats["runs"] += 1
-        stats["qps"] += n
-        return f
+        key = np.asarray(x, float).tobytes()
+        if key not in memo:
+            _, f, n = loop.run(dict(zip(setup.plant, map(float, x))))
+            stats["runs"] += 1
+            stats["qps"] += n
+            memo[key] = f
+        return memo[key]
 
     lo = np.array([problem.variables[n].lb for n in setup.plant])
     hi = np.array([problem.variables[n].ub for n in setup.plant])
 
-    def fun(x: np.ndarray) -> tuple[float, np.ndarray]:
+    def gradient(x: np.ndarray) -> np.ndarray:
         f0 = cost(x)
         g = np.zeros(x.size)
         for i in range(x.size):  # forward differences, stepping inside the bounds
@@ -156,10 +174,10 @@ def nested_mpc(
             xi = x.copy()
             xi[i] += dx
             g[i] = (cost(xi) - f0) / dx
-        return f0, g
+        return g
 
     x0 = np.array([first.design[n] for n in setup.plant])
-    res, design = outer_search(setup, fun, x0, max_outer, 1e-7)
+    res, design = outer_search(setup, cost, x0, max_outer, 1e-7, gradient=gradient)
     w, f, _ = loop.run(design)
     # the closed-loop point, evaluated as a Solution of the full NLP (no optimization)
     final = setup.solver.evaluate(w)

@@ -96,3 +96,60 @@ def test_every_generic_strategy_orders_as_theory_says():
     assert J["iterative"] <= J["sequential"] * (1 + 1e-9) <= J["passive"]
     assert J["nested"] == pytest.approx(J["simultaneous"], rel=1e-4)
     assert J["nested_qp"] == pytest.approx(J["simultaneous"], rel=1e-4)
+
+
+def _window(setup, horizon):
+    loop = ClosedLoopMPC(setup, horizon, 1000.0, "qpoases")
+    lay, wnlp, qp, hold = loop.windows[1]  # the rough road: data change from window to window
+    return loop, lay, wnlp, qp, hold
+
+
+def test_offset_family_equals_the_condensed_qp_of_each_window():
+    """The MPC's QPs built once per plant (offsets affine in x0, data by one mapped call) give
+    the same window plans as condensing and solving each window on its own."""
+    from codesign_ocp.strategies.condensed_qp import OffsetFamily
+
+    p = small_suspension(hold=3)
+    setup = CoDesignSetup(p, {"scheme": "trapezoidal"}, OPTS)
+    first, _ = passive_stage(setup, 0.0, None)
+    loop, lay, wnlp, qp, hold = _window(setup, 0.09)
+    lbw, ubw = wnlp.lbw.copy(), wnlp.ubw.copy()
+    for n in setup.plant:
+        k = wnlp.design_index(n)
+        lbw[k] = ubw[k] = first.design[n] / wnlp.w_scale[k]
+    x0_idx = np.arange(wnlp.layouts[0].X.start, wnlp.layouts[0].X.start + wnlp.nx)
+    lbw[x0_idx] = ubw[x0_idx] = 0.0
+    grid = lay.grid(lay.scenario.tf)
+    starts = [0, 6, 12, 21]
+    P = np.column_stack([loop._window_parameters(wnlp, lay.scenario, grid[k]) for k in starts])
+    family = OffsetFamily(qp, np.clip(wnlp.initial_guess(), lbw, ubw), P, lbw, ubw,
+                          wnlp.lbg, wnlp.ubg, x0_idx)
+    rng = np.random.default_rng(3)
+    for j in range(len(starts)):
+        x0 = rng.normal(0.0, 0.3, wnlp.nx)
+        w_fam, alpha = family.solve(j, x0)
+        lo, hi = lbw.copy(), ubw.copy()
+        lo[x0_idx] = hi[x0_idx] = x0
+        w0 = np.clip(wnlp.initial_guess(), lo, hi)
+        alone = qp.solve(w0, P[:, j], lo, hi, wnlp.lbg, wnlp.ubg)
+        assert np.max(np.abs(w_fam - alone.w)) < 1e-8 * max(1.0, np.max(np.abs(alone.w)))
+        assert alpha == pytest.approx(alone.alpha, abs=1e-9)
+
+
+def test_a_failed_qp_is_solved_again_by_qpoases():
+    p = small_suspension()
+    setup = CoDesignSetup(p, {"scheme": "trapezoidal"}, OPTS)
+    nlp = setup.nlp
+    first, _ = passive_stage(setup, 0.0, None)
+    idx = np.array([nlp.design_index(n) for n in setup.plant])
+    lbw, ubw = nlp.lbw.copy(), nlp.ubw.copy()
+    lbw[idx] = ubw[idx] = first.w[idx]
+    args = (first.w, nlp.parameter_vector(), lbw, ubw, nlp.lbg, nlp.ubg)
+    crippled = CondensedQP(nlp, idx, qp_solver="daqp", qp_options={"daqp": {"iter_limit": 1}})
+    res = crippled.solve(*args)
+    assert crippled.fallbacks == 1 and res.success
+    reference = CondensedQP(nlp, idx, qp_solver="qpoases").solve(*args)
+    assert res.objective == pytest.approx(reference.objective, rel=1e-9)
+    default = CondensedQP(nlp, idx)  # DAQP: within 1e-7 of qpOASES's optimum here
+    assert default.solve(*args).objective == pytest.approx(reference.objective, rel=1e-6)
+    assert default.fallbacks == 0
