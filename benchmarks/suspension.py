@@ -42,7 +42,7 @@ from codesign_ocp.io import load_problem
 from codesign_ocp.models import suspension as q
 from codesign_ocp.models.suspension_problem import DAMPER_LIMITS, XI3_LIMITS, Road
 from codesign_ocp.report import compare
-from codesign_ocp.strategies import STRATEGIES
+from codesign_ocp.strategies import COMPARED
 
 ROOT = Path(__file__).resolve().parents[1]
 THESIS = ROOT / "problems" / "suspension" / "thesis.yaml"
@@ -187,7 +187,7 @@ class ShootingBaseline:
 def strategy_times(spec, labels: list[str] | None) -> dict:
     pub = compare.published(spec.config)
     runs = ([compare.parse_run(s) for s in labels] if labels
-            else compare.default_runs(list(STRATEGIES), pub["objective"]))
+            else compare.default_runs(list(COMPARED), pub["objective"]))
     out = {}
     for oc in compare.run_all(spec, runs, on_done=lambda oc: print(
             f"  {oc.run.label:<28} " + (f"J = {oc.result.objective:.6g}, {oc.wall_s:.1f} s"

@@ -332,8 +332,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = with_file("compare", "run several co-design strategies on one problem, side by side",
                   "output folder (default: <run folder>-compare)")
     p.add_argument("--strategies", nargs="+", metavar="S",
-                   help="strategies, each NAME or NAME:key=value,... (default: every registered "
-                        "one, with the variants the file's published values list)")
+                   help="strategies, each NAME or NAME:key=value,... (default: every co-design "
+                        "strategy but continuation, with the variants the file's published "
+                        "values list)")
     p.add_argument("--markdown", metavar="PATH", help="also write the page here")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=cmd_compare)

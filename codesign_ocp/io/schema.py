@@ -22,6 +22,7 @@ from ..errors import InputError
 from ..transcription import SCHEMES
 from .expressions import did_you_mean, evaluate_constant
 
+#: the registered strategies (codesign_ocp.strategies; a test keeps the two lists equal)
 STRATEGIES = (
     "passive",
     "sequential",
@@ -30,6 +31,7 @@ STRATEGIES = (
     "nested_qp",
     "nested_mpc",
     "simultaneous",
+    "continuation",
 )
 #: IPOPT options written into the resolved configuration unless the file sets them
 DEFAULT_IPOPT = {"tol": 1e-8, "max_iter": 3000}

@@ -96,7 +96,7 @@ def published(config: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def default_runs(strategies: Sequence[str], published_objective: Mapping[str, float]) -> list[Run]:
-    """Every registered strategy (those of ORDER first, in that order); a strategy that the
+    """Each of `strategies` (those of ORDER first, in that order); a strategy that the
     published values list with options (nested_mpc:horizon_s=0.05, ...) runs once per such
     variant instead."""
     runs: list[Run] = []
@@ -478,11 +478,11 @@ def run_command(spec: ProblemSpec, strategies: Sequence[str] | None, out: Path,
     import os
 
     from ..atomic import staged_folder, write_text
-    from ..strategies import STRATEGIES
+    from ..strategies import COMPARED
 
     pub = published(spec.config)
     runs = ([parse_run(s) for s in strategies] if strategies
-            else default_runs(list(STRATEGIES), pub["objective"]))
+            else default_runs(list(COMPARED), pub["objective"]))
 
     def show(oc: Outcome) -> None:
         if quiet:

@@ -54,11 +54,16 @@ class StrategyResult:
 
 StrategyFn = Callable[..., StrategyResult]
 STRATEGIES: dict[str, StrategyFn] = {}
+#: the strategies that `codesign compare` runs by default (the ways of searching plant and
+#: control); the others are ways of getting one solve to converge (continuation)
+COMPARED: list[str] = []
 
 
-def register(name: str) -> Callable[[StrategyFn], StrategyFn]:
+def register(name: str, compared: bool = True) -> Callable[[StrategyFn], StrategyFn]:
     def deco(fn: StrategyFn) -> StrategyFn:
         STRATEGIES[name] = fn
+        if compared and name not in COMPARED:
+            COMPARED.append(name)
         return fn
 
     return deco

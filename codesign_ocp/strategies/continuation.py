@@ -153,7 +153,7 @@ def trust_region_steps(
     return cur, stages
 
 
-@register("continuation")
+@register("continuation", compared=False)
 def continuation(
     problem: Problem,
     transcription: dict,

@@ -153,3 +153,11 @@ def test_a_failed_qp_is_solved_again_by_qpoases():
     default = CondensedQP(nlp, idx)  # DAQP: within 1e-7 of qpOASES's optimum here
     assert default.solve(*args).objective == pytest.approx(reference.objective, rel=1e-6)
     assert default.fallbacks == 0
+
+
+def test_problem_files_accept_every_registered_strategy():
+    """The schema's list of strategy names is the registry's (YAML can say `continuation`)."""
+    from codesign_ocp.io import schema
+    from codesign_ocp.strategies import STRATEGIES
+
+    assert set(schema.STRATEGIES) == set(STRATEGIES)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from codesign_ocp.report import compare
-from codesign_ocp.strategies import STRATEGIES
+from codesign_ocp.strategies import COMPARED
 
 ROOT = Path(__file__).resolve().parents[2]
 SHORT = ROOT / "problems" / "suspension" / "short.yaml"
@@ -18,10 +18,10 @@ FAST_OPTIONS = {"nested_mpc": "max_outer=1"}
 
 
 def all_runs(fast: bool = True) -> list[compare.Run]:
-    """Every registered strategy, nested_mpc at the thesis's three horizons."""
+    """Every strategy that compare runs, nested_mpc at the thesis's three horizons."""
     extra = FAST_OPTIONS.get("nested_mpc") if fast else None
     variants = {f"nested_mpc:horizon_s={h}" + (f",{extra}" if extra else ""): 0.0 for h in HORIZONS}
-    return compare.default_runs(list(STRATEGIES), variants)
+    return compare.default_runs(list(COMPARED), variants)
 
 
 def mpc_costs(outcomes: dict[str, compare.Outcome]) -> list[tuple[float, float]]:

@@ -6,7 +6,7 @@ import pytest
 from suspension_helpers import HORIZONS, mpc_costs
 
 from codesign_ocp.report import compare
-from codesign_ocp.strategies import STRATEGIES
+from codesign_ocp.strategies import COMPARED, STRATEGIES
 
 REL = 1e-6  # round-off allowance of an ordering
 
@@ -18,7 +18,8 @@ def J(outcomes: dict[str, compare.Outcome], label: str) -> float:
 
 
 def test_every_registered_strategy_runs_and_succeeds(short_outcomes):
-    assert {oc.run.strategy for oc in short_outcomes.values()} == set(STRATEGIES)
+    assert {oc.run.strategy for oc in short_outcomes.values()} == set(COMPARED)
+    assert set(STRATEGIES) - set(COMPARED) == {"continuation"}
     for label, oc in short_outcomes.items():
         assert oc.result is not None, f"{label} raised: {oc.error}"
         assert oc.result.success, f"{label}: {oc.result.status}"
