@@ -372,9 +372,11 @@ def markdown(comp: Mapping[str, Any], figures: Sequence[str] = (), fig_dir: str 
         ])
     lines += _table(["strategy", "J (ours)", "J (published)", "difference", "status",
                      "iterations", "time [s]", "of which solving [s]"], rows)
-    lines += ["", "Time is wall-clock time of the strategy, set-up of its NLP(s) included; "
-              "solving is the sum of the IPOPT calls of its stages (an outer loop's own work "
-              "is in the first figure only).", ""]
+    lines += ["", "Time is wall-clock time of the strategy. The runs share one NLP set-up "
+              "and one passive solve, paid by the first run that needs them (the others mark "
+              "that stage reused); a window NLP of its own (MPC) is in its run's time. Solving "
+              "is the sum of the IPOPT calls of its stages (an outer loop's own work, QPs "
+              "included, is in the first figure only).", ""]
     scen = list(comp["scenarios"])
     rows = [[f"`{lab}`"] + [_num(sum((e["objective_terms"].get(s) or {}).values())
                                   if e["objective_terms"] else None, ".6g") for s in scen]
