@@ -240,8 +240,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .report.compare import run_command
 
     spec = load_spec(args.file, args.set)
+    if args.jobs is not None and args.jobs < 1:
+        raise InputError(f"{args.jobs}: expected a number of processes >= 1", location="--jobs")
+    jobs = args.jobs or 1
     ok = run_command(spec, args.strategies, output_dir(spec, args.out, "-compare"), args.argv,
-                     args.quiet, Path(args.markdown) if args.markdown else None)
+                     args.quiet, Path(args.markdown) if args.markdown else None, jobs)
     return EXIT_OK if ok else EXIT_FAILED
 
 
@@ -336,6 +339,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "strategy but continuation, with the variants the file's published "
                         "values list)")
     p.add_argument("--markdown", metavar="PATH", help="also write the page here")
+    p.add_argument("--jobs", type=int, metavar="N",
+                   help="worker processes running the strategies, each with its own NLP set-up "
+                        "(default 1: one after the other, sharing one set-up)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=cmd_compare)
     return parser

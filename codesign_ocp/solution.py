@@ -46,6 +46,21 @@ class Solution:
         dropped_rows: np.ndarray | None = None,
         interrupted: bool = False,
     ) -> None:
+        self._args = {
+            "w": w,
+            "stats": stats,
+            "p": p,
+            "lbw": lbw,
+            "ubw": ubw,
+            "lbg": lbg,
+            "ubg": ubg,
+            "lam_x": lam_x,
+            "lam_g": lam_g,
+            "time_build_s": time_build_s,
+            "time_solve_s": time_solve_s,
+            "dropped_rows": dropped_rows,
+            "interrupted": interrupted,
+        }
         self.nlp, self.w, self.stats, self.p = nlp, w, stats, p
         self.lbw, self.ubw, self.lbg, self.ubg = lbw, ubw, lbg, ubg
         self.lam_x, self.lam_g = lam_x, lam_g
@@ -89,6 +104,15 @@ class Solution:
         self._g = np.array(nlp.g_function()(w, p)).ravel()
 
     # ---- trajectories ------------------------------------------------------------------
+    def payload(self) -> dict:
+        """What rebuilds this Solution on another copy of the same NLP (plain arrays and
+        dicts, picklable: for a solve made in another process)."""
+        return dict(self._args)
+
+    @classmethod
+    def from_payload(cls, nlp: TranscribedNLP, payload: dict) -> Solution:
+        return cls(nlp, **payload)
+
     def _layout(self, scenario: str) -> ScenarioLayout:
         for lay in self.nlp.layouts:
             if lay.scenario.name == scenario:

@@ -10,6 +10,7 @@ with figures. Published values come from the file's `model.options.published` (`
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -125,10 +126,12 @@ def run_all(
     runs: Sequence[Run],
     solver_options: Mapping[str, Any] | None = None,
     on_done: Callable[[Outcome], None] | None = None,
+    jobs: int = 1,
 ) -> list[Outcome]:
     """Run each strategy on the file's problem (the file's strategy options apply to its own
     strategy). The runs share one NLP set-up and passive solve (the first run's time includes
-    them). A strategy that raises is recorded as failed; Ctrl-C stops the whole comparison."""
+    them); with jobs > 1 they run in that many worker processes, each with its own set-up.
+    A strategy that raises is recorded as failed; Ctrl-C stops the whole comparison."""
     from ..strategies import STRATEGIES
     from ..strategies.base import shared_setups
 
@@ -137,6 +140,8 @@ def run_all(
         raise InputError(f"unknown strategy {unknown[0]!r}; registered: "
                          + ", ".join(STRATEGIES), location="--strategies")
     opts = dict(spec.solver_options if solver_options is None else solver_options)
+    if jobs > 1 and len(runs) > 1:
+        return _run_parallel(spec, runs, opts, on_done, min(jobs, len(runs)))
     out: list[Outcome] = []
     with shared_setups():
         for run in runs:
@@ -161,6 +166,61 @@ def _run_one(spec: ProblemSpec, run: Run, opts: Mapping[str, Any]) -> Outcome:
         oc.error = f"{type(e).__name__}: {e}"
     oc.wall_s = time.perf_counter() - t
     return oc
+
+
+_WORKER: dict[str, Any] = {}
+
+
+def _worker_start(spec: ProblemSpec, opts: Mapping[str, Any]) -> None:
+    """A worker process: its runs share one set-up (see strategies.base.shared_setups)."""
+    import signal
+
+    from ..strategies import base
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the workers on Ctrl-C
+    base._SHARED = {}
+    _WORKER.update(spec=spec, opts=dict(opts))
+
+
+def _worker_run(task: tuple[int, Run]) -> tuple[int, dict | None, str | None, float]:
+    """Run one strategy; the result as plain data (the Solution as its payload)."""
+    i, run = task
+    oc = _run_one(_WORKER["spec"], run, _WORKER["opts"])
+    r = oc.result
+    if r is None:
+        return i, None, oc.error, oc.wall_s
+    fields = {f.name: getattr(r, f.name) for f in dataclasses.fields(r) if f.name != "solution"}
+    return i, {"cls": type(r), "fields": fields, "solution": r.solution.payload()}, None, oc.wall_s
+
+
+def _run_parallel(spec: ProblemSpec, runs: Sequence[Run], opts: Mapping[str, Any],
+                  on_done: Callable[[Outcome], None] | None, jobs: int) -> list[Outcome]:
+    """The runs over `jobs` forked worker processes; Solutions rebuilt here on a copy of the
+    same NLP from what the workers send back."""
+    import multiprocessing as mp
+
+    from ..nlp import TranscribedNLP
+    from ..solution import Solution
+
+    nlp = TranscribedNLP(spec.problem, **dict(spec.transcription))
+    out: list[Outcome | None] = [None] * len(runs)
+    pool = mp.get_context("fork").Pool(jobs, _worker_start, (spec, opts), maxtasksperchild=None)
+    try:
+        for i, res, error, wall in pool.imap_unordered(_worker_run, list(enumerate(runs))):
+            oc = Outcome(runs[i], error=error, wall_s=wall)
+            if res is not None:
+                sol = Solution.from_payload(nlp, res["solution"])
+                oc.result = res["cls"](solution=sol, **res["fields"])
+            out[i] = oc
+            if on_done is not None:
+                on_done(oc)
+        pool.close()
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        pool.join()
+    return [oc for oc in out if oc is not None]
 
 
 # ---- evaluation ---------------------------------------------------------------------------------
@@ -474,9 +534,10 @@ def write(folder: Path, comp: Mapping[str, Any], outcomes: Sequence[Outcome],
 # ---- the command --------------------------------------------------------------------------------
 def run_command(spec: ProblemSpec, strategies: Sequence[str] | None, out: Path,
                 argv: Sequence[str], quiet: bool = False,
-                markdown_copy: Path | None = None) -> bool:
+                markdown_copy: Path | None = None, jobs: int = 1) -> bool:
     """`codesign compare`: run, print one line per strategy, write the folder; True if every
-    strategy succeeded. `markdown_copy` also writes the page there, figure links adjusted."""
+    strategy succeeded. `markdown_copy` also writes the page there, figure links adjusted;
+    `jobs` worker processes run the strategies (1: one after the other, in this process)."""
     import os
 
     from ..atomic import staged_folder, write_text
@@ -502,9 +563,10 @@ def run_command(spec: ProblemSpec, strategies: Sequence[str] | None, out: Path,
     if not quiet:
         print(f"{spec.problem.name}: comparing " + ", ".join(r.label for r in runs))
     t = time.perf_counter()
-    outcomes = run_all(spec, runs, on_done=show)
+    outcomes = run_all(spec, runs, on_done=show, jobs=jobs)
     add_resimulations(spec.problem, outcomes)
     comp = comparison(spec, outcomes, argv, time.perf_counter() - t)
+    comp["jobs"] = jobs
     with staged_folder(out, "compare") as tmp:
         figs = write(tmp, comp, outcomes, spec.problem)
     if markdown_copy is not None:

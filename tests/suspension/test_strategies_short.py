@@ -93,3 +93,25 @@ def test_compare_shares_one_setup_and_one_passive_solve(short_outcomes):
     alone = run_strategy("sequential", spec.problem, spec.transcription, spec.solver_options)
     assert not alone.stages[0].get("reused")
     assert alone.objective == pytest.approx(J(short_outcomes, "sequential"), rel=1e-7)
+
+
+def test_compare_in_worker_processes_gives_the_same_results(short_outcomes):
+    """`--jobs 2`: strategies run in forked workers; the Solutions rebuilt in this process from
+    what the workers send back are those of the serial run."""
+    from suspension_helpers import SHORT
+
+    from codesign_ocp.io import load_problem
+
+    spec = load_problem(SHORT)
+    runs = [compare.Run(s) for s in ("passive", "sequential", "simultaneous")]
+    seen = []
+    par = compare.run_all(spec, runs, jobs=2, on_done=lambda oc: seen.append(oc.run.label))
+    assert [oc.run.label for oc in par] == [r.label for r in runs]  # in run order
+    assert sorted(seen) == sorted(r.label for r in runs)
+    for oc in par:
+        ref = short_outcomes[oc.run.label].result
+        assert oc.result is not None and oc.result.success, oc.error
+        assert oc.result.objective == pytest.approx(ref.objective, rel=1e-9)
+        assert oc.result.design == pytest.approx(ref.design, rel=1e-7)
+        assert oc.result.solution.max_violation < 1e-6
+        assert [s["stage"] for s in oc.result.stages] == [s["stage"] for s in ref.stages]
