@@ -17,7 +17,11 @@ solved in stages:
    one shrinks it (x ``step_shrink``), the box never exceeding ``max_design_step``; each
    solve is an IPOPT warm start from the last (point and multipliers; ``warm: false`` for
    cold starts) capped at ``step_max_iter`` IPOPT iterations if given (a step that needs more
-   counts as failed: cheaper than a long restoration phase); it stops when a step ends inside
+   counts as failed: cheaper than a long restoration phase); ``restore: true``: a failed
+   step's design is simulated (CVODES) and solved with the design fixed there, and kept if
+   that lowers the objective (the step's direction, feasibility from the simulation; that
+   solve capped at ``restore_max_iter`` iterations if given); the box is then kept;
+   it stops when a step ends inside
    its box (a local optimum of the full problem) or after ``max_steps``;
 3. ``parameter`` / ``values``: a continuation in one NLP parameter (a smoothing sharpness),
    each solve warm-started from the last; stages 1–2 run at ``values[0]``;
@@ -55,9 +59,15 @@ class ContinuationResult(StrategyResult):
         return d
 
 
-def collocation_simulation_guess(setup: CoDesignSetup, parameters: dict) -> np.ndarray:
-    """The problem simulated (CVODES) at its initial design, sampled at every grid and
-    interior point of the transcription, as a scaled NLP vector."""
+def collocation_simulation_guess(
+    setup: CoDesignSetup,
+    parameters: dict,
+    design: dict | None = None,
+    x0_from: Solution | None = None,
+) -> np.ndarray:
+    """The problem simulated (CVODES) at its initial design (or `design`), sampled at every
+    grid and interior point of the transcription, as a scaled NLP vector. `x0_from`: take each
+    scenario's initial state from this solution (for a design whose start differs)."""
     from ..simulation import simulate
 
     nlp = setup.nlp
@@ -65,7 +75,20 @@ def collocation_simulation_guess(setup: CoDesignSetup, parameters: dict) -> np.n
     for lay in nlp.layouts:
         sc = lay.scenario
         tt = np.unique(np.r_[lay.grid(sc.tf), nlp.interior_times(lay, sc.tf).ravel()])
-        sim = simulate(setup.problem, sc, parameters=parameters, t_eval=tt, rtol=1e-7, atol=1e-8)
+        x0 = None
+        if x0_from is not None:
+            X0 = x0_from.scenarios[sc.name].X[:, 0]
+            x0 = {v.name: float(X0[i]) for i, v in enumerate(nlp.states)}
+        sim = simulate(
+            setup.problem,
+            sc,
+            design=design,
+            x0=x0,
+            parameters=parameters,
+            t_eval=tt,
+            rtol=1e-7,
+            atol=1e-8,
+        )
         src = sim.guess_source()
         source.setdefault("__design__", {}).update(src["__design__"])
         source[sc.name] = src[sc.name]
@@ -113,6 +136,31 @@ def _at_edge(setup: CoDesignSetup, design: dict, box: dict, rtol: float = 1e-3, 
     return False
 
 
+def _restore(
+    setup: CoDesignSetup, trial: Solution, params: dict, stages: list, name: str, solver=None
+) -> Solution:
+    """A failed step's design made feasible: the closed loop simulated at that design (start
+    from the trial's initial state), then the NLP solved with the design fixed there."""
+    design = {k: float(v) for k, v in trial.design.items()}
+    try:
+        w = collocation_simulation_guess(setup, params, design=design, x0_from=trial)
+    except (RuntimeError, SolveError, ValueError) as e:
+        stages.append(
+            {
+                "stage": f"{name}: restore by simulation",
+                "status": "simulation failed",
+                "success": False,
+                "objective": None,
+                "iterations": 0,
+                "error": str(e).strip().splitlines()[-1][:200],
+            }
+        )
+        return trial
+    sol = (solver or setup.solver).solve(guess=w, fixed=design, parameters=params)
+    stages.append(stage_summary(f"{name}: restored (simulation, design fixed)", sol))
+    return sol
+
+
 def trust_region_steps(
     setup: CoDesignSetup,
     cur: Solution,
@@ -126,10 +174,13 @@ def trust_region_steps(
     warm: bool = False,
     max_design_step: float = 1.0,
     step_solver=None,
+    restore: bool = False,
+    restore_solver=None,
 ) -> tuple[Solution, list[dict]]:
     """Solves with every free design variable in a box around the last design (see the module
     text); `fixed` designs stay put. Returns the last successful solution and the stages.
-    `step_solver`: the Solver of the steps (default: the setup's)."""
+    `step_solver`, `restore_solver`: the Solvers of the steps and of the restorations
+    (default: the setup's)."""
     stages = []
     solver = step_solver or setup.solver
     delta = min(float(design_step), float(max_design_step))
@@ -141,8 +192,14 @@ def trust_region_steps(
             guess=cur.w, design_bounds=box, parameters=params, warm_start=cur if warm else None
         )
         stages.append(stage_summary(f"design step {k + 1} (box {delta:.3g})", trial))
+        restored = False
+        if restore and not trial.success and np.isfinite(trial.objective):
+            trial = _restore(setup, trial, params, stages, f"design step {k + 1}", restore_solver)
+            restored = True
         if trial.success and trial.objective <= cur.objective + 1e-9 * abs(cur.objective):
             cur = trial
+            if restored:  # the coupled solve failed at this box size: keep it, go on
+                continue
             if not _at_edge(setup, cur.design, box, skip=tuple(fixed or ())):
                 break
             delta = min(delta * step_growth, float(max_design_step), 1.0)
@@ -151,6 +208,19 @@ def trust_region_steps(
             if delta < min_step:
                 break
     return cur, stages
+
+
+def _capped_solver(nlp, solver_options: dict, max_iter, key: str):
+    """A Solver of the same NLP and options with IPOPT's max_iter set (None: none needed)."""
+    if max_iter is None:
+        return None
+    from ..solver import Solver
+
+    if isinstance(max_iter, bool) or int(max_iter) != max_iter or max_iter < 1:
+        raise ProblemError(f"continuation: {key} must be a positive integer, got {max_iter!r}")
+    opts = dict(solver_options or {})
+    expand = bool(opts.pop("expand", False))
+    return Solver(nlp, {**opts, "max_iter": int(max_iter)}, expand=expand)
 
 
 @register("continuation", compared=False)
@@ -173,21 +243,14 @@ def continuation(
     fixed_start: bool = True,
     max_design_step: float = 1.0,
     step_max_iter: int | None = None,
+    restore: bool = False,
+    restore_max_iter: int | None = None,
     **_: Any,
 ) -> StrategyResult:
     setup = CoDesignSetup(problem, transcription, solver_options)
     solver, nlp = setup.solver, setup.nlp
-    step_solver = None
-    if step_max_iter is not None:
-        from ..solver import Solver
-
-        if int(step_max_iter) != step_max_iter or step_max_iter < 1:
-            raise ProblemError(
-                f"continuation: step_max_iter must be a positive integer, got {step_max_iter!r}"
-            )
-        opts = dict(solver_options or {})
-        expand = bool(opts.pop("expand", False))
-        step_solver = Solver(nlp, {**opts, "max_iter": int(step_max_iter)}, expand=expand)
+    step_solver = _capped_solver(nlp, solver_options, step_max_iter, "step_max_iter")
+    restore_solver = _capped_solver(nlp, solver_options, restore_max_iter, "restore_max_iter")
     values = list(values or [])
     if parameter is not None:
         if parameter not in {v.name for v in nlp.params}:
@@ -231,6 +294,8 @@ def continuation(
             warm=warm,
             max_design_step=max_design_step,
             step_solver=step_solver,
+            restore=bool(restore),
+            restore_solver=restore_solver,
         )
         stages += steps
     best_params, continued = dict(params), False
