@@ -380,6 +380,7 @@ def comparison(spec: ProblemSpec, outcomes: Sequence[Outcome], command: Sequence
         "strategies": {e["label"]: e for e in entries},
         "orderings": orderings(entries),
         "time_total_s": total_s,
+        "machine": _machine(),
         "versions": versions(),
         "created": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
     }
@@ -415,7 +416,7 @@ def markdown(comp: Mapping[str, Any], figures: Sequence[str] = (), fig_dir: str 
         f"Problem file `{comp['file']}`; transcription {_scheme(comp['transcription'])}; scenarios "
         + ", ".join(f"{n} (tf = {s['tf']:g} s, N = {s['N']}, weight {s['weight']:g})"
                     for n, s in comp["scenarios"].items())
-        + f". Total time {comp['time_total_s']:.1f} s.",
+        + f". Total time {comp['time_total_s']:.1f} s" + _machine_text(comp.get("machine")) + ".",
         "",
         "## Cost",
         "",
@@ -513,6 +514,20 @@ def _design_section(comp: Mapping[str, Any]) -> list[str]:
            for lab, e in runs.items()]
     lines += ["Active design constraints:", ""] + _table(["strategy", "active"], act) + [""]
     return lines
+
+
+def _machine() -> dict[str, Any]:
+    """CPU count and load average (1 min) at the end: how busy the machine was."""
+    import os
+
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    return {"cpus": os.cpu_count(), "load_average_1min": load}
+
+
+def _machine_text(m: Mapping[str, Any] | None) -> str:
+    if not m or m.get("load_average_1min") is None:
+        return ""
+    return f" on {m['cpus']} CPUs, load average {m['load_average_1min']:.1f} at the end"
 
 
 # ---- writing ------------------------------------------------------------------------------------
