@@ -37,9 +37,9 @@ class InnerProblem:
 
     def __call__(self, xp: np.ndarray) -> tuple[float, np.ndarray]:
         fixed = dict(zip(self.setup.plant, map(float, xp)))
+        # one solve: repeating a failed one (an infeasible plant, mostly) from the same point
+        # with the same options only repeats it
         sol = self.setup.solver.solve(guess=self.last.w, fixed=fixed)
-        if not sol.success:  # a cold start from the last good point may still succeed
-            sol = self.setup.solver.solve(guess=self.last.w, fixed=fixed, warm_start=None)
         grad = -sol.lam_x[self.idx] / self.scale
         J = sol.objective
         if sol.success:
