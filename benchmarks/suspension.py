@@ -360,8 +360,7 @@ def markdown(r: dict) -> str:
                   f"{b['method']}.", "",
                   f"- J = {b['J']:.6g} (max violation {b['max_violation']:.1e}) after "
                   f"{b['iterations']} SLSQP iterations and {b['simulations']} simulations, "
-                  f"{b['time_s']:.0f} s: {b['status']}"
-                  + (" (stopped by its time budget)" if b.get("stopped_by_time_budget") else "")]
+                  f"{b['time_s']:.0f} s: {b['status']}"]
         if q_ and rk4:
             kind = "at least " if q_["is_lower_bound"] else ""
             lines += [f"- the simultaneous optimum through the baseline's own RK4 objective: "
