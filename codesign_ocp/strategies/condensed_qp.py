@@ -170,22 +170,12 @@ class CondensedQP:
         tz = np.concatenate([t0, np.zeros(n_v)])
         cr = c.T.T @ (grad[zi] + c.Hzz @ tz)
         a = np.concatenate([g0[c.ineq] + c.JI @ tz, w0[s_idx][sb] + t0[sb]])
-        lo = np.concatenate([lbg[c.ineq], lbw[s_idx][sb]]) - a
-        hi = np.concatenate([ubg[c.ineq], ubw[s_idx][sb]]) - a
-        # softened: lo - alpha <= A dv <= hi + alpha, as two one-sided row sets; rows with
-        # lo == hi (a state fixed by its bounds, e.g. a final condition) stay hard
-        hard = lo == hi
-        up, dn = np.isfinite(hi) & ~hard, np.isfinite(lo) & ~hard
-        A = c.A
-        rows = np.vstack(
-            [
-                np.hstack([A[up], -np.ones((up.sum(), 1))]),
-                np.hstack([A[dn], np.ones((dn.sum(), 1))]),
-                np.hstack([A[hard], np.zeros((hard.sum(), 1))]),
-            ]
+        soft = SoftRows(
+            c.A,
+            np.concatenate([lbg[c.ineq], lbw[s_idx][sb]]),
+            np.concatenate([ubg[c.ineq], ubw[s_idx][sb]]),
         )
-        uba = np.concatenate([hi[up], np.full(dn.sum(), np.inf), hi[hard]])
-        lba = np.concatenate([np.full(up.sum(), -np.inf), lo[dn], lo[hard]])
+        rows, (lba, uba) = soft.rows, soft.bounds(a)
         Hq = slack_hessian(c.Hr)
         gq = np.concatenate([cr, [self.gamma]])
         lbx = np.concatenate([lbw[v_idx] - w0[v_idx], [0.0]])
@@ -198,7 +188,7 @@ class CondensedQP:
         w = w0.copy()
         w[zi] = w0[zi] + dz
         f, _ = (np.array(a).ravel() for a in self._fg(w, p))
-        lam_g = self._multipliers(res, c, (up, dn, hard), grad, dz)
+        lam_g = self._multipliers(res, c, (soft.up, soft.dn, soft.hard), grad, dz)
         return QPResult(
             w,
             float(f[0]),
@@ -264,6 +254,33 @@ class CondensedQP:
             res = backup(**args)
             st = backup.stats()
         return res, st
+
+
+class SoftRows:
+    """The QP rows of constraints lo <= A dv + a <= hi softened by one slack alpha:
+    lo - alpha <= A dv + a <= hi + alpha as two one-sided row sets (column of alpha: -1, +1);
+    rows with lo == hi (a state fixed by its bounds, e.g. a final condition) stay hard."""
+
+    def __init__(self, A: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+        self.lo, self.hi = lo, hi
+        self.hard = lo == hi
+        self.up = np.isfinite(hi) & ~self.hard
+        self.dn = np.isfinite(lo) & ~self.hard
+        self.rows = np.vstack(
+            [
+                np.hstack([A[self.up], -np.ones((self.up.sum(), 1))]),
+                np.hstack([A[self.dn], np.ones((self.dn.sum(), 1))]),
+                np.hstack([A[self.hard], np.zeros((self.hard.sum(), 1))]),
+            ]
+        )
+
+    def bounds(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(lba, uba) of the rows for the offset a."""
+        lo, hi = self.lo - a, self.hi - a
+        up, dn, hard = self.up, self.dn, self.hard
+        uba = np.concatenate([hi[up], np.full(dn.sum(), np.inf), hi[hard]])
+        lba = np.concatenate([np.full(up.sum(), -np.inf), lo[dn], lo[hard]])
+        return lba, uba
 
 
 #: solver options that make the condensed QPs solve to the precision the envelope gradient needs
@@ -332,37 +349,26 @@ class OffsetFamily:
         self.A0 = np.vstack([G[c.ineq] + JI @ TZ0, self.w_ref[c.s_idx][sb, None] + T0[sb]])
         self.Ax = np.vstack([Jx[c.ineq] + JI @ TZx, Tx[sb]])
         self.TZ0, self.TZx = TZ0, TZx
-        lo_b = np.concatenate([lbg[c.ineq], lbw[c.s_idx][sb]])
-        hi_b = np.concatenate([ubg[c.ineq], ubw[c.s_idx][sb]])
-        self.lo_b, self.hi_b = lo_b, hi_b
-        hard = lo_b == hi_b
-        self.up, self.dn, self.hard = np.isfinite(hi_b) & ~hard, np.isfinite(lo_b) & ~hard, hard
-        A = c.A
-        self.rows = np.vstack(
-            [
-                np.hstack([A[self.up], -np.ones((self.up.sum(), 1))]),
-                np.hstack([A[self.dn], np.ones((self.dn.sum(), 1))]),
-                np.hstack([A[hard], np.zeros((hard.sum(), 1))]),
-            ]
+        self.soft = SoftRows(
+            c.A,
+            np.concatenate([lbg[c.ineq], lbw[c.s_idx][sb]]),
+            np.concatenate([ubg[c.ineq], ubw[c.s_idx][sb]]),
         )
         self.Hq = slack_hessian(c.Hr)
         lbx = np.concatenate([lbw[c.v_idx] - self.w_ref[c.v_idx], [0.0]])
         ubx = np.concatenate([ubw[c.v_idx] - self.w_ref[c.v_idx], [np.inf]])
         self.lbx, self.ubx = np.clip(lbx, -INF, INF), np.clip(ubx, -INF, INF)
-        self.solver = qp._qp(self.Hq.shape[0], self.rows.shape[0])  # hot-started: same matrices
+        rows = self.soft.rows
+        self.solver = qp._qp(self.Hq.shape[0], rows.shape[0])  # hot-started: same matrices
         # converted once: numpy -> DM of the matrices costs more than a hot-started solve
-        self._Hq, self._rows = ca.DM(self.Hq), ca.DM(self.rows)
+        self._Hq, self._rows = ca.DM(self.Hq), ca.DM(rows)
         self._lbx, self._ubx = ca.DM(self.lbx), ca.DM(self.ubx)
 
     def solve(self, j: int, x0: np.ndarray) -> tuple[np.ndarray, float]:
         """The window point (scaled) of member j from initial state x0 (scaled), and alpha."""
         c, n_v = self.c, self.c.v_idx.size
         cr = self.CR[:, j] + self.Cx @ x0
-        a = self.A0[:, j] + self.Ax @ x0
-        lo, hi = self.lo_b - a, self.hi_b - a
-        up, dn, hard = self.up, self.dn, self.hard
-        uba = np.concatenate([hi[up], np.full(dn.sum(), np.inf), hi[hard]])
-        lba = np.concatenate([np.full(up.sum(), -np.inf), lo[dn], lo[hard]])
+        lba, uba = self.soft.bounds(self.A0[:, j] + self.Ax @ x0)
         gq = np.concatenate([cr, [self.qp.gamma]])
         res, _ = self.qp.call(
             self.solver,
