@@ -3,12 +3,11 @@
 On short.yaml (200 Hz) the trapezoidal cost is about 3 % below the accurate one: the rule is
 second order and the rough road varies within a 5 ms interval. The difference is the
 discretization's, so it falls by about four when the rate doubles (measured: 3.3 % at 200 Hz,
-2.0 % at 250 Hz, 0.5 % at 500 Hz); at the thesis's 1000 Hz it is below 1 % (slow test).
+2.0 % at 250 Hz, 0.5 % at 500 Hz); at the thesis's 1000 Hz it is below 1 %.
 """
 
 from __future__ import annotations
 
-import pytest
 from suspension_helpers import SHORT, THESIS
 
 from codesign_ocp.io import load_problem
@@ -30,6 +29,5 @@ def test_short_grid_agrees_to_its_discretization_error():
     assert 0 < e400 < e200 / 3  # second order: a quarter, give or take
 
 
-@pytest.mark.slow
 def test_thesis_grid_agrees_within_one_percent():
     assert abs(simultaneous_error(THESIS)) < 0.01

@@ -1,4 +1,5 @@
-"""thesis.yaml against the thesis (SPEC §1: Tables 2.3, 2.5, 2.6). Slow: `pytest -m slow`."""
+"""thesis.yaml against the thesis (SPEC §1: Tables 2.3, 2.5, 2.6): the whole comparison, about
+two minutes, so it runs in the default suite."""
 
 from __future__ import annotations
 
@@ -7,8 +8,6 @@ from suspension_helpers import THESIS, all_runs, mpc_costs
 
 from codesign_ocp.io import load_config, load_problem
 from codesign_ocp.report import compare
-
-pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
