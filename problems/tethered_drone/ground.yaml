@@ -2,9 +2,10 @@ name: tethered_drone_ground
 description: >-
   Tethered drone with a winch-spring ground station (SPEC §3, thesis ch. 3): simultaneous
   co-design of xp = [xsmax, r] and xc = [KINT, KPROP, XI, XII] over the 60 s flight
-# Status: `codesign solve ground.yaml --strategy continuation` does NOT converge on this 60 s
-# flight yet (see docs/results/tethered_drone.md); ground_short.yaml (the first 20 s leg)
-# does. `codesign simulate ground.yaml --set model.options.mode=validation` runs the 200 s flight.
+# Status: `OMP_NUM_THREADS=1 codesign solve ground.yaml` does NOT converge on this 60 s flight
+# within 15 minutes (SPRAL fixed the Restoration_Failed; the design steps then creep, see
+# docs/results/tethered_drone.md); ground_short.yaml (the first 20 s leg) converges.
+# `codesign simulate ground.yaml --set model.options.mode=validation` runs the 200 s flight.
 # Values marked [R] are reconstructed (the thesis text stops in §3.3.1): see SPEC.md §3 and
 # docs/results/tethered_drone.md. [fix] marks a deliberate correction of a printed formula.
 model:
@@ -77,20 +78,29 @@ model:
 transcription: {scheme: radau, degree: 3}
 solver:
   expand: false
-  ipopt: {tol: 1.0e-6, max_iter: 1000, mumps_mem_percent: 5000}
+  # linear_solver spral: MUMPS (IPOPT's default) reports the KKT matrix of this 60 s NLP
+  # numerically singular (INFO(1) = -10) at the very first iteration for every Hessian
+  # perturbation up to 1e20 (the Restoration_Failed of earlier runs); SPRAL, in the same IPOPT
+  # build, factors it and solves the fixed-design NLP in 4 iterations. Run with
+  # OMP_NUM_THREADS=1 on a shared machine (SPRAL is OpenMP-parallel).
+  ipopt: {tol: 1.0e-6, max_iter: 1000, linear_solver: spral}
 # The NLP is solved in warm-started stages (codesign_ocp/strategies/continuation.py): start
-# from a simulation, trust-region steps on the design, then sharpness continuation. Run with
-#   codesign solve problems/tethered_drone/ground.yaml --strategy continuation
-# (the file's schema lists the core strategies only; the options below are for continuation
-# and ignored by simultaneous)
+# from a simulation, the initial design fixed, then trust-region steps on the design; a step
+# that does not converge in step_max_iter iterations is restored: the loop simulated at that
+# step's design, the NLP solved with the design fixed there (restore_max_iter), kept if the
+# cost fell; at the end the full problem. docs/results/tethered_drone.md has what this gives.
 strategy:
-  name: simultaneous
+  name: continuation
   options:
     start: simulation
-    start_parameters: {sharpness: 100}
-    fixed_start: false            # the initial design touches the stop (xs = 0.5015 > xsmax
-                                  # at t = 58 s): its fixed-design NLP is infeasible
-    design_step: 0.05
+    start_parameters: {sharpness: 1000}   # the simulated start at the NLP's own sharpness
+    fixed_start: true             # with SPRAL the initial design's fixed NLP solves (4 it.)
+    design_step: 0.05             # box: 5 % of each bound range around the last design
+    max_design_step: 0.4
+    step_max_iter: 10             # a coupled step is a few Newton steps on the whole loop
+    restore: true
+    restore_max_iter: 25
+    max_steps: 100
     parameter: sharpness
     values: [1000]
 output: {dir: runs/tethered_drone_ground}

@@ -37,8 +37,7 @@ def test_shooting_gradient_matches_finite_differences():
 @pytest.mark.slow
 def test_short_codesign_converges_and_validates(tmp_path):
     out = tmp_path / "run"
-    code = main(["solve", str(SHORT), "--strategy", "continuation", "--out", str(out),
-                 "--quiet"])
+    code = main(["solve", str(SHORT), "--strategy", "continuation", "--out", str(out), "--quiet"])
     assert code == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "Solve_Succeeded"
@@ -54,3 +53,25 @@ def test_validation_flight_within_two_minutes():
     res = simulate(DroneProblemConfig().design.vector, VALIDATION_200S, n_segments=51)
     assert time.perf_counter() - t < 120
     assert np.isfinite(res.cost)
+
+
+@pytest.mark.slow
+def test_sixty_second_fixed_design_nlp_converges_with_spral():
+    """The 60 s NLP (N = 300) at the initial design, from the CVODES start: MUMPS called its
+    KKT matrix singular at iteration 0 (Restoration_Failed); ground.yaml's SPRAL solves it."""
+    from codesign_ocp.io.loader import load_problem
+    from codesign_ocp.simulation import simulate
+    from codesign_ocp.strategies.base import CoDesignSetup
+    from codesign_ocp.strategies.continuation import collocation_simulation_guess
+
+    spec = load_problem(ROOT / "problems" / "tethered_drone" / "ground.yaml")
+    assert spec.solver_options["linear_solver"] == "spral"
+    setup = CoDesignSetup(spec.problem, spec.transcription, spec.solver_options)
+    k = {"sharpness": 1000.0}
+    w0 = collocation_simulation_guess(setup, k)
+    fixed = {v.name: v.init for v in setup.nlp.designs}
+    sol = setup.solver.solve(guess=w0, fixed=fixed, parameters=k)
+    assert sol.status == "Solve_Succeeded"
+    assert sol.iterations <= 15
+    sim = simulate(spec.problem, spec.problem.scenarios[0], parameters=k, rtol=1e-8, atol=1e-9)
+    assert sol.objective == pytest.approx(sim.objective, rel=5e-3)
