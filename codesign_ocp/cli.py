@@ -8,6 +8,7 @@ bug: its traceback is printed).
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -242,7 +243,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     spec = load_spec(args.file, args.set)
     if args.jobs is not None and args.jobs < 1:
         raise InputError(f"{args.jobs}: expected a number of processes >= 1", location="--jobs")
-    jobs = args.jobs or 1
+    jobs = args.jobs or min(4, os.cpu_count() or 1)
     ok = run_command(spec, args.strategies, output_dir(spec, args.out, "-compare"), args.argv,
                      args.quiet, Path(args.markdown) if args.markdown else None, jobs)
     return EXIT_OK if ok else EXIT_FAILED
@@ -341,7 +342,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--markdown", metavar="PATH", help="also write the page here")
     p.add_argument("--jobs", type=int, metavar="N",
                    help="worker processes running the strategies, each with its own NLP set-up "
-                        "(default 1: one after the other, sharing one set-up)")
+                        "(default: the CPU count, at most 4; 1: one after the other in this "
+                        "process, sharing one set-up)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=cmd_compare)
     return parser

@@ -360,7 +360,7 @@ def orderings(entries: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 
 
 def comparison(spec: ProblemSpec, outcomes: Sequence[Outcome], command: Sequence[str],
-               total_s: float) -> dict[str, Any]:
+               total_s: float, jobs: int = 1) -> dict[str, Any]:
     """The whole comparison (what comparison.json holds)."""
     from .run_folder import design_bounds, versions
 
@@ -380,7 +380,7 @@ def comparison(spec: ProblemSpec, outcomes: Sequence[Outcome], command: Sequence
         "strategies": {e["label"]: e for e in entries},
         "orderings": orderings(entries),
         "time_total_s": total_s,
-        "machine": _machine(),
+        "machine": {**_machine(), "jobs": jobs},
         "versions": versions(),
         "created": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
     }
@@ -433,9 +433,10 @@ def markdown(comp: Mapping[str, Any], figures: Sequence[str] = (), fig_dir: str 
         ])
     lines += _table(["strategy", "J (ours)", "J (published)", "difference", "status",
                      "iterations", "time [s]", "of which solving [s]"], rows)
-    lines += ["", "Time is wall-clock time of the strategy. The runs share one NLP set-up "
-              "and one passive solve, paid by the first run that needs them (the others mark "
-              "that stage reused); a window NLP of its own (MPC) is in its run's time. Solving "
+    lines += ["", "Time is wall-clock time of the strategy. The runs (of one worker process, if "
+              "several) share one NLP set-up and one passive solve, paid by the first run that "
+              "needs them (the others mark that stage reused); a window NLP of its own (MPC) is "
+              "in its run's time. Solving "
               "is the sum of the IPOPT calls of its stages (an outer loop's own work, QPs "
               "included, is in the first figure only).", ""]
     scen = list(comp["scenarios"])
@@ -527,7 +528,9 @@ def _machine() -> dict[str, Any]:
 def _machine_text(m: Mapping[str, Any] | None) -> str:
     if not m or m.get("load_average_1min") is None:
         return ""
-    return f" on {m['cpus']} CPUs, load average {m['load_average_1min']:.1f} at the end"
+    jobs = m.get("jobs", 1)
+    how = f"{jobs} worker processes" if jobs > 1 else "one strategy after the other"
+    return f" ({how}) on {m['cpus']} CPUs, load average {m['load_average_1min']:.1f} at the end"
 
 
 # ---- writing ------------------------------------------------------------------------------------
@@ -580,8 +583,7 @@ def run_command(spec: ProblemSpec, strategies: Sequence[str] | None, out: Path,
     t = time.perf_counter()
     outcomes = run_all(spec, runs, on_done=show, jobs=jobs)
     add_resimulations(spec.problem, outcomes)
-    comp = comparison(spec, outcomes, argv, time.perf_counter() - t)
-    comp["jobs"] = jobs
+    comp = comparison(spec, outcomes, argv, time.perf_counter() - t, jobs)
     with staged_folder(out, "compare") as tmp:
         figs = write(tmp, comp, outcomes, spec.problem)
     if markdown_copy is not None:
