@@ -49,6 +49,15 @@ def _sigint_recorded() -> Iterator[threading.Event]:
         signal.signal(signal.SIGINT, previous)
 
 
+#: IPOPT options of a warm-started solve (the point and multipliers of a previous one); a
+#: problem file's `solver.warm_start` replaces any of them
+WARM_START = {
+    "warm_start_init_point": "yes",
+    "warm_start_bound_push": 1e-9,
+    "warm_start_mult_bound_push": 1e-9,
+    "mu_init": 1e-6,
+}
+
 DEFAULT_IPOPT = {
     "ipopt.tol": 1e-8,
     "ipopt.max_iter": 3000,
@@ -58,9 +67,8 @@ DEFAULT_IPOPT = {
 }
 
 
-def _ipopt_options(options: Mapping[str, Any] | None) -> dict:
-    """Merge user options over the defaults; bare IPOPT names get the 'ipopt.' prefix."""
-    opts = dict(DEFAULT_IPOPT)
+def _prefixed(options: Mapping[str, Any] | None) -> dict:
+    """Option names as nlpsol takes them: bare IPOPT names get the 'ipopt.' prefix."""
     casadi_keys = {
         "expand",
         "print_time",
@@ -72,10 +80,15 @@ def _ipopt_options(options: Mapping[str, Any] | None) -> dict:
         "calc_lam_p",
         "verbose",
     }
-    for k, v in (options or {}).items():
-        key = k if (k in casadi_keys or k.startswith("ipopt.")) else f"ipopt.{k}"
-        opts[key] = v
-    return opts
+    return {
+        (k if (k in casadi_keys or k.startswith("ipopt.")) else f"ipopt.{k}"): v
+        for k, v in (options or {}).items()
+    }
+
+
+def _ipopt_options(options: Mapping[str, Any] | None) -> dict:
+    """Merge user options over the defaults."""
+    return {**DEFAULT_IPOPT, **_prefixed(options)}
 
 
 def _name_bad_option(options: Mapping[str, Any]) -> None:
@@ -114,6 +127,9 @@ class Solver:
         self, nlp: TranscribedNLP, options: Mapping[str, Any] | None = None, expand: bool = False
     ) -> None:
         self.nlp = nlp
+        options = dict(options or {})
+        warm = options.pop("warm_start", None) or {}
+        self.warm_options = _prefixed({**WARM_START, **dict(warm)})
         self.options = _ipopt_options(options)
         self.options.setdefault("expand", expand)
         self._solvers: dict[bool, ca.Function] = {}
@@ -125,14 +141,7 @@ class Solver:
         if warm not in self._solvers:
             opts = dict(self.options)
             if warm:
-                opts.update(
-                    {
-                        "ipopt.warm_start_init_point": "yes",
-                        "ipopt.warm_start_bound_push": 1e-9,
-                        "ipopt.warm_start_mult_bound_push": 1e-9,
-                        "ipopt.mu_init": 1e-6,
-                    }
-                )
+                opts.update(self.warm_options)
             t = time.perf_counter()
             try:
                 self._solvers[warm] = ca.nlpsol("codesign", "ipopt", self.nlp.nlp_dict(), opts)

@@ -294,7 +294,11 @@ def load_problem(path: str | Path, overrides: Sequence[str] = ()) -> ProblemSpec
         config=config,
         problem=problem,
         transcription={"scheme": pf.transcription.scheme, "degree": pf.transcription.degree},
-        solver_options={**pf.solver.ipopt, "expand": pf.solver.expand},
+        solver_options={
+            **pf.solver.ipopt,
+            "expand": pf.solver.expand,
+            **({"warm_start": dict(pf.solver.warm_start)} if pf.solver.warm_start else {}),
+        },
         strategy=pf.strategy.name,
         strategy_options=dict(pf.strategy.options),
         output_dir=pf.output.dir,

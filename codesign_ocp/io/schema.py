@@ -315,6 +315,9 @@ class SolverSpec(_Model):
 
     ipopt: dict[str, OptionValue] = Field(default_factory=lambda: dict(DEFAULT_IPOPT))
     expand: bool = True
+    #: IPOPT options of warm-started solves only (continuation, design steps), over the
+    #: defaults of codesign_ocp.solver.WARM_START
+    warm_start: dict[str, OptionValue] = Field(default_factory=dict)
 
     @model_validator(mode="after")
     def _defaults(self) -> SolverSpec:

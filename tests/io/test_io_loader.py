@@ -194,3 +194,20 @@ def test_errors_are_ordered_by_line(tmp_path):
     with pytest.raises(InputError) as err:
         load_problem(write(tmp_path, text))
     assert err.value.line == 4 and err.value.location == "states.x.ub"
+
+
+def test_warm_start_options_apply_to_warm_solves_only(tmp_path):
+    """`solver.warm_start` replaces the warm-start defaults (mu_init 1e-6, ...) of warm solves;
+    cold solves keep the file's IPOPT options."""
+    path = write(tmp_path, SMALL + "solver: {warm_start: {mu_init: 1.0e-3}}\n")
+    spec = load_problem(path)
+    assert spec.solver_options["warm_start"] == {"mu_init": 1e-3}
+    opts = dict(spec.solver_options)
+    solver = Solver(TranscribedNLP(spec.problem), opts, expand=bool(opts.pop("expand")))
+    assert solver.warm_options["ipopt.mu_init"] == 1e-3
+    assert solver.warm_options["ipopt.warm_start_init_point"] == "yes"
+    assert "ipopt.mu_init" not in solver.options and "ipopt.warm_start" not in solver.options
+    cold = solver.solve()
+    warm = solver.solve(warm_start=cold)
+    assert warm.success and warm.objective == pytest.approx(cold.objective, rel=1e-8)
+    assert "warm_start" not in load_problem(write(tmp_path, SMALL, "q.yaml")).solver_options
