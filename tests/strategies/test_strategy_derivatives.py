@@ -37,12 +37,18 @@ def test_inner_optimum_gradient_is_the_envelope_derivative():
         assert g[0] == pytest.approx(-24 / b**3 + 6 * b, rel=1e-3, abs=1e-3)
 
 
-def test_condensed_qp_equals_inner_nlp_and_its_gradient_matches_finite_differences():
+def passive_suspension():
+    """The small suspension's setup, its passive solution and the plant's NLP indices."""
     p = small_suspension()
     setup = CoDesignSetup(p, {"scheme": "trapezoidal"}, OPTS)
-    nlp = setup.nlp
     first, _ = passive_stage(setup, 0.0, None)
-    idx = np.array([nlp.design_index(n) for n in setup.plant])
+    idx = np.array([setup.nlp.design_index(n) for n in setup.plant])
+    return p, setup, first, idx
+
+
+def test_condensed_qp_equals_inner_nlp_and_its_gradient_matches_finite_differences():
+    p, setup, first, idx = passive_suspension()
+    nlp = setup.nlp
     qp = CondensedQP(nlp, idx)
     pv = nlp.parameter_vector()
 
@@ -137,11 +143,8 @@ def test_offset_family_equals_the_condensed_qp_of_each_window():
 
 
 def test_a_failed_qp_is_solved_again_by_qpoases():
-    p = small_suspension()
-    setup = CoDesignSetup(p, {"scheme": "trapezoidal"}, OPTS)
+    _, setup, first, idx = passive_suspension()
     nlp = setup.nlp
-    first, _ = passive_stage(setup, 0.0, None)
-    idx = np.array([nlp.design_index(n) for n in setup.plant])
     lbw, ubw = nlp.lbw.copy(), nlp.ubw.copy()
     lbw[idx] = ubw[idx] = first.w[idx]
     args = (first.w, nlp.parameter_vector(), lbw, ubw, nlp.lbg, nlp.ubg)
