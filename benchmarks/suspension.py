@@ -178,7 +178,9 @@ class ShootingBaseline:
         elapsed = time.perf_counter() - t0
         J, c = self.evaluate(res.x)
         return {"J": float(J[0]), "max_violation": float(max(0.0, -c.min())),
-                "success": bool(res.success), "status": str(res.message),
+                "success": bool(res.success),
+                "status": (f"stopped by its time budget ({max_s:g} s)" if budget["spent"]
+                           else str(res.message)),
                 "iterations": int(res.nit), "simulations": self.evaluations,
                 "time_s": elapsed, "z": res.x, "history": history,
                 "stopped_by_time_budget": budget["spent"]}
