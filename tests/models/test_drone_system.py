@@ -123,3 +123,12 @@ def test_long_flight_smooth_law_close_to_exact():
     exact = simulate(D0, VALIDATION_200S, n_segments=11)
     smooth = simulate(D0, VALIDATION_200S, n_segments=11, law="smooth", sharpness=1e3)
     assert smooth.cost == pytest.approx(exact.cost, rel=0.01)
+
+
+def test_flight_figures_are_written(tmp_path):
+    """The five flight figures (drone vs reference, tether length, forces, winch, spring)."""
+    from codesign_ocp.models.drone.figures import flight_figures
+
+    res = simulate(D0, CODESIGN_60S, n_segments=3, t_grid=np.linspace(0.0, 4.0, 21))
+    paths = flight_figures({"initial": res}, tmp_path)
+    assert len(paths) == 5 and all(p.is_file() and p.stat().st_size > 0 for p in paths)

@@ -74,11 +74,7 @@ def flight_figures(results: Mapping[str, SimulationResult], folder: str | Path,
         dist = np.linalg.norm(res.position - np.asarray((params or SystemParams()).base), axis=1)
         ax.plot(res.t, res.state("station.lt"), color=colors[k % 4], label=f"{label}: lt")
         ax.plot(res.t, dist, ":", color=colors[k % 4], label=f"{label}: drone distance")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("[m]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title("unwrapped tether length and distance of the drone from the base")
+    _time_axes(ax, "[m]", "unwrapped tether length and distance of the drone from the base")
     out.append(save(fig, folder / f"{prefix}tether_length.png"))
 
     fig = _figure(8.0, 4.0)
@@ -87,11 +83,7 @@ def flight_figures(results: Mapping[str, SimulationResult], folder: str | Path,
         ax.plot(res.t, np.linalg.norm(res.f_drone, axis=1), color=colors[k % 4],
                 label=f"{label}: |tether force|")
         ax.plot(res.t, thrust(res, params), ":", color=colors[k % 4], label=f"{label}: thrust")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("[N]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title("tether force on the drone and its thrust")
+    _time_axes(ax, "[N]", "tether force on the drone and its thrust")
     out.append(save(fig, folder / f"{prefix}forces.png"))
 
     fig = _figure(8.0, 6.0)
@@ -126,3 +118,12 @@ def flight_figures(results: Mapping[str, SimulationResult], folder: str | Path,
     fig.suptitle("spring compression and its thresholds")
     out.append(save(fig, folder / f"{prefix}spring.png"))
     return out
+
+
+def _time_axes(ax, ylabel: str, title: str) -> None:
+    """Labels, grid, legend and title of a panel over time."""
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
