@@ -47,6 +47,13 @@ model:
       eps_break: 0.03
       stiffness_law: fix          # [fix] k = EA/ls; thesis: (3.21)
       damping_law: fix            # [fix] signed damping along the segment; thesis: (3.23)
+      # [add] the ground at the base's height (null: none): a slack tether lies on it (NLP:
+      # the catenary with a touchdown point; validation: nodes in frictionless contact).
+      # Not in the thesis: without it a slack tether hangs below the station and its weight
+      # makes the winch reel out without end (docs/results/tethered_drone.md)
+      ground_z: 0.0
+      ground_stiffness: 1000.0    # [add] N/m per m of tether
+      ground_damping: 3.0e4       # [add] N s/m^2 per m (Hunt-Crossley)
     station:                      # [R] every value (SPEC §3.3)
       m_p: 0.5
       c_p: 20.0

@@ -17,6 +17,7 @@ from codesign_ocp.models.drone.problem import (
     rest_state,
 )
 from codesign_ocp.nlp import TranscribedNLP
+from codesign_ocp.models.drone.switching import Switching
 from codesign_ocp.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -25,7 +26,7 @@ SHORT = ROOT / "problems" / "tethered_drone" / "ground_short.yaml"
 
 
 def test_quasi_static_catenary_matches_the_reference_solver():
-    tp = tether.TetherParams()
+    tp = tether.TetherParams(ground_z=None)  # the free-hanging catenary
     q = QuasiStaticTether(tp, 10, 0)
     s, h, L = ca.SX.sym("s"), ca.SX.sym("h"), ca.SX.sym("L")
     z, _ = q.catenary(s, h, L)
@@ -39,6 +40,26 @@ def test_quasi_static_catenary_matches_the_reference_solver():
         H, VA = np.array(f(span, rise, length)).ravel()
         assert H == pytest.approx(cat.H, rel=1e-6, abs=1e-6)
         assert VA == pytest.approx(cat.VA, rel=1e-6, abs=1e-6 * cat.H)
+
+
+@pytest.mark.parametrize("span, rise, length", [(30.0, 10.0, 33.0), (25.0, 15.0, 31.0),
+                                                (30.0, 20.0, 38.0), (35.0, 10.0, 38.0)])
+def test_slack_tether_on_the_ground_matches_the_lumped_chain(span, rise, length):
+    """Where the free catenary would hang below the base, the NLP's tether lies on the ground
+    up to a touchdown point; the 51-segment chain at rest with its ground contact agrees (end
+    forces within 1 %, the chain's nodes within the contact's penetration of the ground)."""
+    tp = tether.TetherParams()
+    free = tether.elastic_catenary(span, rise, length, tp.rho * tp.g, tp.effective_EA(51))
+    assert free.VA < 0  # without a ground it would sag below the base
+    xi, fa, fe = tether.static_nodes(span, rise, length, tp, 51)
+    assert xi[2::4].min() > -2e-3
+    q = QuasiStaticTether(tp, 51, 0, switching=Switching("smooth", 1000.0))
+    fa_q, fe_q, _ = (np.array(v).ravel() for v in q.planar_forces(span, rise, length))
+    assert fe_q == pytest.approx(fe, rel=1e-2)
+    assert fa_q[0] == pytest.approx(fa[0], rel=1e-2)
+    assert abs(fa_q[1]) < 1e-2 * fa_q[0]  # the ground takes the vertical part
+    # the chain: only its first half segment weighs on the base
+    assert fa[1] == pytest.approx(-0.5 * tp.rho * tp.g * length / 51, abs=5e-3 * fa[0])
 
 
 def test_chain_newton_steps_reach_the_lumped_static_equilibrium():

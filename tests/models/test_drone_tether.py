@@ -7,7 +7,7 @@ import pytest
 from codesign_ocp.models.drone import tether as tt
 from codesign_ocp.models.drone.switching import Switching
 
-TP = tt.TetherParams()
+TP = tt.TetherParams(ground_z=None)  # between two points in the air (no ground contact)
 W = TP.rho * TP.g
 
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from ...problem import Problem
 from . import station, tether
+from .tether import catenary_start
 from .reference import check_reach
 from .station import DESIGN_NAMES, StationDesign
 from .switching import Switching
@@ -110,33 +111,6 @@ def catenary_points(H, VA, s, w, EA):
     return x, y
 
 
-def catenary_start(span, rise, L, w, EA, lam_steps: int = 6, h_steps: int = 8):
-    """(H, VA) of the inextensible catenary through the ends (or of the straight stretched
-    tether, whichever pulls harder): the start of the elastic Newton steps.
-
-    λ solves sinh(λ)/λ = √(L² - rise²)/span by Newton from √(6 (ratio - 1)), which lies to
-    the right of the root of this convex function, so the steps decrease monotonically."""
-    chord = ca.sqrt(span**2 + rise**2)
-    ratio = ca.sqrt(ca.fmax(L**2 - rise**2, 0) + 1e-12) / span
-    ratio = ca.fmax(ratio, 1 + 1e-6)
-    lam = ca.sqrt(6 * (ratio - 1))
-    for _ in range(lam_steps):
-        sh, ch = ca.sinh(lam), ca.cosh(lam)
-        lam = lam - (sh / lam - ratio) / ((ch * lam - sh) / lam**2)
-    H = ca.fmax(w * span / (2 * lam), EA * (chord / L - 1) * span / chord)
-    # refine H on the elastic parabola: stretch H c L / (s EA) minus sag w² s⁴ / (24 H² c)
-    # closes the gap c - L (monotone in H; Newton in log H), good across taut and slack
-    a, b = chord * L / (span * EA), w**2 * span**4 / (24 * chord)
-    u = ca.log(ca.fmax(H, 1e-3))
-    for _ in range(h_steps):
-        Hu = ca.exp(u)
-        u = u - (a * Hu - b / Hu**2 - (chord - L)) / (a * Hu + 2 * b / Hu**2)
-    H = ca.exp(u)
-    lam = w * span / (2 * H)
-    VA = 0.5 * w * (rise / ca.tanh(lam) - L)
-    return H, VA
-
-
 @dataclass
 class QuasiStaticTether:
     """End forces of the tether in static equilibrium between base and drone, as closed
@@ -148,6 +122,10 @@ class QuasiStaticTether:
     segments: int
     chain_steps: int
     catenary_steps: int = 6
+    # a ground at the base's height (tp.ground_z not None): a slack tether lies on it from the
+    # base to a touchdown point and hangs from there (the mooring-line catenary); the
+    # switch between hanging and lying is smoothed by `switching`
+    switching: Switching | None = None
 
     @property
     def w(self) -> float:
@@ -159,31 +137,65 @@ class QuasiStaticTether:
 
     def catenary(self, span, rise, L):
         """(H, VA) of the elastic catenary."""
-        H, VA = catenary_start(span, rise, L, self.w, self.EA)
+        H, VA = catenary_start(span, rise, L, self.w, self.EA,
+                               ground=self.tp.ground_z is not None)
         z = ca.SX.sym("z", 2)
-        ps = ca.SX.sym("p", 3)
-        x, y = catenary_end(z[0], z[1], ps[2], self.w, self.EA)
+        ps = ca.SX.sym("p", 4)  # span, rise, length, sharpness (a symbol in the NLP)
+        sw = self.switching or Switching("exact")
+        x, y = self._end(z[0], z[1], ps[2], Switching(sw.law, ps[3]))
         r = ca.vertcat(x - ps[0], y - ps[1])
         J = ca.jacobian(r, z)
         det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
         dz = ca.vertcat(J[1, 1] * r[0] - J[0, 1] * r[1], -J[1, 0] * r[0] + J[0, 0] * r[1]) / det
         step = ca.Function("catenary_newton", [z, ps], [z - dz, r])
-        zk, p = ca.vertcat(H, VA), ca.vertcat(span, rise, L)
+        zk, p = ca.vertcat(H, VA), ca.vertcat(span, rise, L, sw.sharpness)
         for _ in range(self.catenary_steps):
             zk = step(zk, p)[0]
         return zk, step(zk, p)[1]
 
+    def _on_ground(self, VA, sw: Switching | None = None):
+        """Vertical tension at the base with the ground taking any downward part, and the
+        length lying on the ground."""
+        if self.tp.ground_z is None:
+            return VA, 0
+        sw = sw or self.switching or Switching("exact")
+        VAe = sw.max0(VA, self.tp.tension_scale)
+        return VAe, (VAe - VA) / self.w
+
+    def _end(self, H, VA, L, sw: Switching | None = None):
+        VAe, on_ground = self._on_ground(VA, sw)
+        x, y = catenary_end(H, VAe, L - on_ground, self.w, self.EA)
+        return on_ground * (1 + H / self.EA) + x, y
+
+    def _points(self, H, VA, s):
+        """Material points at unstretched arc lengths s (a row): on the ground up to the
+        touchdown, the hanging catenary beyond."""
+        VAe, on_ground = self._on_ground(VA)
+        if self.tp.ground_z is None:
+            return catenary_points(H, VA, s, self.w, self.EA)
+        sh = ca.fmax(s - on_ground, 0)
+        xh, yh = catenary_points(H, VAe, sh, self.w, self.EA)
+        return ca.fmin(s, on_ground) * (1 + H / self.EA) + xh, yh
+
     def planar_forces(self, span, rise, L):
-        """(force on base, force on drone, [tension at base, tension at drone]) in the plane."""
+        """(force on base, force on drone, [tension at base, tension at drone]) in the plane.
+
+        With a ground, a tether longer than span + rise cannot lie straight on it and hang to
+        the end: the excess (beyond 0.99 (span + rise)) is taken as piled up on the ground,
+        without tension."""
+        if self.tp.ground_z is not None:
+            sw = self.switching or Switching("exact")
+            L = L - sw.max0(L - 0.99 * (span + rise), 1.0)
         z, _ = self.catenary(span, rise, L)
         H, VA = z[0], z[1]
         if self.chain_steps == 0:
             VB = VA + self.w * L
-            fa, fe = ca.vertcat(H, VA), -ca.vertcat(H, VB)
-            return fa, fe, ca.vertcat(ca.sqrt(H**2 + VA**2), ca.sqrt(H**2 + VB**2))
+            VAe, _ = self._on_ground(VA)
+            fa, fe = ca.vertcat(H, VAe), -ca.vertcat(H, VB)
+            return fa, fe, ca.vertcat(ca.sqrt(H**2 + VAe**2), ca.sqrt(H**2 + VB**2))
         n, tp = self.segments, self.tp
         s = ca.DM(np.arange(1, n)).T * (L / n)
-        x0, y0 = catenary_points(H, VA, s, self.w, self.EA)
+        x0, y0 = self._points(H, VA, s)
         q = ca.SX.sym("q", 2 * (n - 1))
         Ls, sp, rs = ca.SX.sym("L"), ca.SX.sym("span"), ca.SX.sym("rise")
         px = ca.horzcat(0, q[: n - 1].T, sp)
@@ -192,7 +204,8 @@ class QuasiStaticTether:
         ten, ex, ey, _ = tether.segment_forces(px, py, zero, zero, Ls, tp, None)
         fx, fy = ten * ex, ten * ey
         m_node = tp.rho * Ls / n
-        res = ca.vertcat((fx[1:] - fx[:-1]).T, (fy[1:] - fy[:-1]).T - m_node * tp.g)
+        lift = tether.ground_contact(py[1:-1] + (tp.ground_z or 0), 0, Ls / n, tp, self.switching)
+        res = ca.vertcat((fx[1:] - fx[:-1]).T, (fy[1:] - fy[:-1] + lift).T - m_node * tp.g)
         newton = ca.Function(
             "chain_newton", [q, Ls, sp, rs], [q - ca.solve(ca.jacobian(res, q), res)]
         )
@@ -259,8 +272,11 @@ def model_parts(cfg: DroneProblemConfig, sharpness) -> DroneModelParts:
     if cfg.tether_model == "quasi_static":
         x = ca.SX.sym("x", len(names))
         xd, xst = x[0:12], x[12:17]
+        if p.tether.ground_z is not None and p.tether.ground_z != p.base[2]:
+            raise ValueError("tether.ground_z: the quasi-static tether models a ground at the "
+                             f"base's height {p.base[2]} only, got {p.tether.ground_z}")
         qs = QuasiStaticTether(p.tether, cfg.segments, cfg.chain_newton_steps,
-                               cfg.catenary_newton_steps)
+                               cfg.catenary_newton_steps, sw)
         l_free = xst[0] + xst[2]
         span, rise, axis, _ = _plane(base, xd[0:3], xd[3:6])
         fa, fe, ten = qs.planar_forces(span, rise, l_free)
@@ -363,6 +379,8 @@ def build_problem(cfg: DroneProblemConfig | None = None, name: str = "tethered_d
     fmax = p.tether.f_max
     pb.path_constraint("tension", sub(parts.tensions), ub=fmax / 2, scale=fmax / 2)
     pb.path_constraint("spring_stroke", X[12] - D[0], ub=0.0, scale=0.1)
+    # the winch cannot unwind more than the whole tether (the drum radius needs lw >= 0)
+    pb.path_constraint("tether_unwound", X[14] - sp.L_tot, ub=0.0, scale=10.0)
     if not cfg.stops:
         pb.path_constraint("spring_stroke_min", X[12], lb=0.0, scale=0.1)
     # design: threshold order relative to the spring length

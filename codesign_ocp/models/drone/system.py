@@ -263,14 +263,22 @@ class TetheredDroneModel:
             # the gap is not monotone in the free length (a very slack tether hangs below the
             # base and pulls harder again): take the first sign change on a grid
             grid = np.linspace(lo, hi, 400)
-            vals = np.array([tension_gap(L) for L in grid])
-            k = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]
+            vals = np.array([_or_nan(tension_gap, L) for L in grid])
+            sv = np.sign(vals)  # NaN where the catenary solver failed (very slack): skipped
+            k = np.nonzero(sv[:-1] * sv[1:] < 0)[0]
             if not k.size:
                 raise ValueError("design: the spring cannot balance the static tether tension")
             lo, hi = grid[k[0]], grid[k[0] + 1]
         l_free = brentq(tension_gap, lo, hi, xtol=1e-10)
         xi0, _, _ = tether.static_nodes(span, rise, l_free, p.tether, self.n_segments)
         return l_free, xi0
+
+
+def _or_nan(f, x: float) -> float:
+    try:
+        return float(f(x))
+    except RuntimeError:
+        return np.nan
 
 
 # ---------------------------------------------------------------------------- simulation

@@ -30,6 +30,13 @@ class TetherParams:
     ``stiffness_law``: ``fix`` k = EA/ls with EA = Fmax/εt; ``thesis`` (3.21) k = Fmax/(l εt).
     ``damping_law``: ``fix`` β (v_{i+1} - v_i)·e_i; ``thesis`` (3.23) β |v_{i+1} - v_i|.
     ``tension_scale``: width of the smoothed max(0, ·) is tension_scale / sharpness [N].
+    ``ground_z``: height of the ground [m] (None: no ground). A node at depth δ below it is
+    pushed up by a one-sided frictionless contact of Hunt-Crossley type, max(0, ls δ (k_g -
+    c_g vz)), k_g = ``ground_stiffness`` [N/m per m of tether], c_g = ``ground_damping``
+    [N s/m² per m] (its default damps a 1 m segment resting on the ground about critically).
+    Not in the thesis or SPEC (an addition, see docs/results/tethered_drone.md): without a
+    ground, a slack tether hangs below a station on the ground, and its weight there pulls the
+    spring and reels out more tether: a runaway no real station has.
     """
 
     beta: float = 5.0
@@ -40,13 +47,18 @@ class TetherParams:
     stiffness_law: Literal["fix", "thesis"] = "fix"
     damping_law: Literal["fix", "thesis"] = "fix"
     tension_scale: float = 10.0
+    ground_z: float | None = 0.0
+    ground_stiffness: float = 1.0e3
+    ground_damping: float = 3.0e4
 
     def __post_init__(self) -> None:
-        for key in ("rho", "f_max", "eps_break", "g", "tension_scale"):
+        for key in ("rho", "f_max", "eps_break", "g", "tension_scale", "ground_stiffness"):
             if getattr(self, key) <= 0:
                 raise ValueError(f"{key}: must be positive, got {getattr(self, key)}")
         if self.beta < 0:
             raise ValueError(f"beta: must be >= 0, got {self.beta}")
+        if self.ground_damping < 0:
+            raise ValueError(f"ground_damping: must be >= 0, got {self.ground_damping}")
         for key in ("stiffness_law", "damping_law"):
             if getattr(self, key) not in ("fix", "thesis"):
                 raise ValueError(f"{key}: 'fix' or 'thesis', got {getattr(self, key)!r}")
@@ -128,6 +140,16 @@ def segment_forces(
     return tension, ex, ey, length
 
 
+def ground_contact(z: Num, vz: Num, ls: Num, tp: TetherParams,
+                   switching: Switching | None = EXACT) -> Num:
+    """Upward force of the ground on nodes at heights z (rows), one-sided, frictionless."""
+    if tp.ground_z is None:
+        return 0 * z
+    sw = switching or EXACT
+    depth = sw.max0(tp.ground_z - z, 1e-2)
+    return sw.max0(ls * depth * (tp.ground_stiffness - tp.ground_damping * vz), tp.tension_scale)
+
+
 def unpack_nodes(xi: Num, n_segments: int) -> tuple[Num, Num, Num, Num]:
     """Interior node (x, vx, y, vy) as row vectors from the stacked state ξ."""
     m = ca.reshape(xi, 4, n_segments - 1)
@@ -172,7 +194,8 @@ def tether_dynamics(
     fx, fy = tension * ex, tension * ey  # force of segment i on node i (node i+1: minus)
     m_node = tp.rho * l_free / n_segments
     ax = (fx[1:] - fx[:-1]) / m_node
-    ay = (fy[1:] - fy[:-1]) / m_node - tp.g
+    ay = (fy[1:] - fy[:-1] + ground_contact(anchor_pos[2] + y, vy, l_free / n_segments, tp,
+                                            switching)) / m_node - tp.g
     xi_dot = ca.reshape(ca.vertcat(vx, ax, vy, ay), 4 * (n_segments - 1), 1)
     zero = ca.DM.zeros(3, 1)
     half_weight = ca.vertcat(0, 0, 0.5 * m_node * tp.g)  # end nodes carry half a segment
@@ -235,6 +258,58 @@ def _catenary_xy(H, VA, s, w, EA):
     return x, y
 
 
+def touchdown_start(span, rise, L, w, steps: int = 12):
+    """(H, VA) of the inextensible tether lying on the ground (at the base's height) from the
+    base to a touchdown point and hanging from there to the end (VA < 0 encodes the length
+    on the ground, -VA / w): the start of the Newton steps on a slack tether with a ground.
+
+    a = H / w solves f(a) = span - L + √(rise² + 2 a rise) - a acosh(1 + rise / a) = 0
+    (f decreases in a; Newton in log a, steps clipped)."""
+    rise = ca.fmax(rise, 1e-3)
+    u = ca.log(ca.fmax(0.1 * (span + rise), 1e-2))
+    for _ in range(steps):
+        a = ca.exp(u)
+        q = rise / a
+        f = span - L + ca.sqrt(rise**2 + 2 * a * rise) - a * ca.acosh(1 + q)
+        df = 2 * ca.sqrt(q / (q + 2)) - ca.acosh(1 + q)
+        u = u - ca.fmin(ca.fmax(f / (a * df - 1e-12), -2), 2)
+    a = ca.exp(u)
+    hang = ca.sqrt(rise**2 + 2 * a * rise)
+    return w * a, -w * ca.fmax(L - hang, 0)
+
+
+def catenary_start(span, rise, L, w, EA, lam_steps: int = 6, h_steps: int = 8,
+                   ground: bool = False):
+    """(H, VA) of the inextensible catenary through the ends (or of the straight stretched
+    tether, whichever pulls harder): the start of the elastic Newton steps (`ground`: of the
+    tether lying on the ground where the catenary would hang below the base).
+
+    λ solves sinh(λ)/λ = √(L² - rise²)/span by Newton from √(6 (ratio - 1)), which lies to
+    the right of the root of this convex function, so the steps decrease monotonically."""
+    chord = ca.sqrt(span**2 + rise**2)
+    ratio = ca.sqrt(ca.fmax(L**2 - rise**2, 0) + 1e-12) / span
+    ratio = ca.fmax(ratio, 1 + 1e-6)
+    lam = ca.sqrt(6 * (ratio - 1))
+    for _ in range(lam_steps):
+        sh, ch = ca.sinh(lam), ca.cosh(lam)
+        lam = lam - (sh / lam - ratio) / ((ch * lam - sh) / lam**2)
+    H = ca.fmax(w * span / (2 * lam), EA * (chord / L - 1) * span / chord)
+    # refine H on the elastic parabola: stretch H c L / (s EA) minus sag w² s⁴ / (24 H² c)
+    # closes the gap c - L (monotone in H; Newton in log H), good across taut and slack
+    a, b = chord * L / (span * EA), w**2 * span**4 / (24 * chord)
+    u = ca.log(ca.fmax(H, 1e-3))
+    for _ in range(h_steps):
+        Hu = ca.exp(u)
+        u = u - (a * Hu - b / Hu**2 - (chord - L)) / (a * Hu + 2 * b / Hu**2)
+    H = ca.exp(u)
+    lam = w * span / (2 * H)
+    VA = 0.5 * w * (rise / ca.tanh(lam) - L)
+    if ground:  # hanging below the base: lying on the ground instead
+        Ht, VAt = touchdown_start(span, rise, L, w)
+        H, VA = ca.if_else(VA < 0, Ht, H), ca.if_else(VA < 0, VAt, VA)
+    return H, VA
+
+
 def elastic_catenary(span: float, rise: float, length: float, w: float, EA: float) -> Catenary:
     """Solve the elastic catenary (unknowns H, VA) through two fixed points.
 
@@ -246,23 +321,30 @@ def elastic_catenary(span: float, rise: float, length: float, w: float, EA: floa
     for key, v in (("length", length), ("w", w), ("EA", EA)):
         if v <= 0:
             raise ValueError(f"{key}: must be positive, got {v}")
-    # start: Peyrot-Goulois inextensible catenary, or the straight stretched tether if tighter
+    # starts: Peyrot-Goulois inextensible catenary (or the straight stretched tether if
+    # tighter); then the same refined on the elastic parabola (better when very slack)
     chord = np.hypot(span, rise)
     slack = (length**2 - rise**2) / span**2 - 1.0
     lam = np.sqrt(3.0 * slack) if slack > 1e-6 else 1e-3
-    h0 = max(w * span / (2.0 * lam), EA * (chord / length - 1.0) * span / chord)
-    lam = w * span / (2.0 * h0)
-    va0 = 0.5 * w * (rise / np.tanh(lam) - length)
+    h_pg = max(w * span / (2.0 * lam), EA * (chord / length - 1.0) * span / chord)
+    lam = w * span / (2.0 * h_pg)
+    starts = [(h_pg, 0.5 * w * (rise / np.tanh(lam) - length))]
+    starts.append(tuple(float(v) for v in catenary_start(span, rise, length, w, EA)))
+    msg = ""
+    for h0, va0 in starts:
 
-    def residual(z):
-        H, VA = h0 * np.exp(z[0]), z[1] * h0
-        x, y = _catenary_xy(H, VA, np.array(length), w, EA)
-        return [x / span - 1.0, (y - rise) / span]
+        def residual(z, h0=h0):
+            H, VA = h0 * np.exp(z[0]), z[1] * h0
+            x, y = _catenary_xy(H, VA, np.array(length), w, EA)
+            return [x / span - 1.0, (y - rise) / span]
 
-    z, _, ok, msg = fsolve(residual, [0.0, va0 / h0], full_output=True, xtol=1e-13)
-    if ok != 1 or np.max(np.abs(residual(z))) > 1e-9:
-        raise RuntimeError(f"elastic catenary did not converge: {msg}")
-    return Catenary(span, rise, length, w, EA, float(h0 * np.exp(z[0])), float(z[1] * h0))
+        z, _, _, msg = fsolve(residual, [0.0, va0 / h0], full_output=True, xtol=1e-13)
+        if np.max(np.abs(residual(z))) <= 1e-9:  # (ier 5 at round-off is a solution too)
+            return Catenary(span, rise, length, w, EA, float(h0 * np.exp(z[0])),
+                            float(z[1] * h0))
+    raise RuntimeError(
+        f"elastic catenary did not converge (span {span}, rise {rise}, length {length}): {msg}"
+    )
 
 
 def static_nodes(

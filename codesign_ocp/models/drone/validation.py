@@ -116,10 +116,17 @@ def sequential_design(problem, transcription=None, solver_options=None, design_s
 
 # ------------------------------------------------------------------ single shooting
 class ShootingObjective:
-    """J(design) and dJ/d(design) of the NLP model by CVODES with forward sensitivities."""
+    """J(design), the sampled path constraints and their gradients, of the NLP model by
+    CVODES with forward sensitivities.
+
+    The path constraints of the NLP, sampled every `sample_dt` seconds: the unwound length
+    within the tether, lt <= L_tot, and the spring stroke, xs <= xsmax (as margins >= 0). A
+    design whose simulation fails (CVODES gives up, or NaN) costs `failure_cost` with zero
+    gradients, so that a line search backs off from it; such calls are counted."""
 
     def __init__(self, cfg: DroneProblemConfig, sharpness: float | None = None,
-                 rtol: float = 1e-6, atol: float = 1e-7) -> None:
+                 rtol: float = 1e-6, atol: float = 1e-7, failure_cost: float = 1e3,
+                 max_num_steps: int = 20000, sample_dt: float = 0.5) -> None:
         self.cfg = cfg
         k = float(sharpness or cfg.sharpness)
         parts = model_parts(cfg, k)
@@ -135,8 +142,11 @@ class ShootingObjective:
              + w.wF * ca.sumsqr(sub(parts.f_drone)) / (qp.md * qp.g) ** 2
              + w.wT * (sub(parts.torque) / p.station.T_max) ** 2) / T
         dae = {"x": parts.x, "p": parts.design, "t": t, "ode": sub(parts.xdot), "quad": L}
-        opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000}
-        F = ca.integrator("shoot", "cvodes", dae, ref.t0, ref.tf, opts)
+        opts = {"abstol": atol, "reltol": rtol, "max_num_steps": int(max_num_steps),
+                "verbose": False, "show_eval_warnings": False}
+        n_out = max(1, int(round(T / sample_dt)))
+        self.t_samples = ref.t0 + T * np.arange(1, n_out + 1) / n_out
+        F = ca.integrator("shoot", "cvodes", dae, ref.t0, list(self.t_samples), opts)
         # initial state: the rest equilibrium as an implicit function of the design
         from .problem import at_rest
 
@@ -159,24 +169,51 @@ class ShootingObjective:
         d = ca.MX.sym("d", len(DESIGN_NAMES))
         z0 = ca.MX.sym("z0", len(free))
         zs = rf(z0, d)
-        J = F(x0=X0(zs, d), p=d)["qf"]
-        self.fun = ca.Function("J", [d, z0], [J, ca.jacobian(J, d)])
+        out = F(x0=X0(zs, d), p=d)
+        J = out["qf"][0, -1]
+        xf = out["xf"]
+        margins = ca.vertcat(p.station.L_tot - xf[14, :].T, d[0] - xf[12, :].T)
+        self.fun = ca.Function("J", [d, z0], [J, ca.jacobian(J, d), margins,
+                                              ca.jacobian(margins, d)])
         from .problem import rest_state
 
         self.z0 = rest_state(cfg, cfg.design.vector, k)[free]
+        self.failure_cost = float(failure_cost)
         self.evaluations = 0
+        self.failures = 0
         self.history: list[tuple[np.ndarray, float]] = []
+        self._last: tuple[np.ndarray, tuple] | None = None
+
+    def evaluate(self, d: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """(J, dJ/dd, margins >= 0, d margins/dd) at design `d` (memoized on the last d)."""
+        d = np.asarray(d, float).ravel()
+        if self._last is not None and np.array_equal(self._last[0], d):
+            return self._last[1]
+        self.evaluations += 1
+        nm = 2 * len(self.t_samples)
+        try:
+            vals = [np.array(v) for v in self.fun(d, self.z0)]
+            J, g, c, dc = vals[0].item(), vals[1].ravel(), vals[2].ravel(), vals[3]
+            ok = np.isfinite(J) and all(np.all(np.isfinite(v)) for v in (g, c, dc))
+        except RuntimeError:
+            ok = False
+        if not ok:
+            self.failures += 1
+            n = len(DESIGN_NAMES)
+            J, g, c, dc = self.failure_cost, np.zeros(n), -np.ones(nm), np.zeros((nm, n))
+        self.history.append((d.copy(), J))
+        self._last = (d.copy(), (J, g, c, dc))
+        return J, g, c, dc
 
     def __call__(self, d: np.ndarray) -> tuple[float, np.ndarray]:
-        J, g = self.fun(d, self.z0)
-        self.evaluations += 1
-        self.history.append((np.array(d, float), float(J)))
-        return float(J), np.array(g).ravel()
+        J, g, _, _ = self.evaluate(d)
+        return J, g
 
 
 def single_shooting(cfg: DroneProblemConfig | None = None, sharpness: float | None = None,
                     maxiter: int = 60) -> StagedResult:
-    """SLSQP over the six design variables with gradients from forward sensitivities."""
+    """SLSQP over the six design variables with gradients from forward sensitivities; the
+    bounds, the threshold order and the sampled path constraints (`ShootingObjective`)."""
     cfg = cfg or DroneProblemConfig()
     t = time.perf_counter()
     obj = ShootingObjective(cfg, sharpness)
@@ -192,7 +229,9 @@ def single_shooting(cfg: DroneProblemConfig | None = None, sharpness: float | No
     dsym = ca.SX.sym("d", 6)
     gj = ca.Function("gj", [dsym], [ca.jacobian(-g(dsym), dsym)])
     cons = [{"type": "ineq", "fun": gfun,
-             "jac": lambda z: np.array(gj(lo + span * z)) * span[None, :]}]
+             "jac": lambda z: np.array(gj(lo + span * z)) * span[None, :]},
+            {"type": "ineq", "fun": lambda z: obj.evaluate(lo + span * z)[2],
+             "jac": lambda z: obj.evaluate(lo + span * z)[3] * span[None, :]}]
 
     def f(z):
         J, gr = obj(lo + span * z)
@@ -205,7 +244,8 @@ def single_shooting(cfg: DroneProblemConfig | None = None, sharpness: float | No
     return StagedResult(
         dict(zip(DESIGN_NAMES, map(float, d))), float(res.fun), bool(res.success),
         [{"stage": "SLSQP", "status": str(res.message), "success": bool(res.success),
-          "iterations": int(res.nit), "simulations": obj.evaluations}],
+          "iterations": int(res.nit), "simulations": obj.evaluations,
+          "failed_simulations": obj.failures}],
         time.perf_counter() - t,
     )
 
