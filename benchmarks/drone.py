@@ -6,9 +6,9 @@
 Runs, from the problem file:
   1. the simultaneous co-design (continuation strategy: simulation start, trust-region design
      steps, the file's sharpness) — size (variables, constraints, nnz), build and solve times;
-  2. the sequential design (plant with the initial gains, then the gains) on the same NLP;
+  2. the sequential design (plant with the initial gains, then the gains), by single shooting;
   3. the single-shooting baseline (six design variables, closed loop simulated by CVODES inside
-     the objective, gradients from forward sensitivities, SLSQP);
+     the objective, gradients from forward sensitivities, SLSQP, the path constraints sampled);
 and validates the initial design and every result with the 51-segment dynamic tether and the
 exact switching law over the co-design flight. Also the 200 s validation flight of the initial
 and the co-designed design. Writes benchmarks/results/drone.json.
@@ -37,7 +37,6 @@ from codesign_ocp.models.drone.validation import (  # noqa: E402
 )
 from codesign_ocp.report.sparsity import nlp_counts  # noqa: E402
 from codesign_ocp.strategies import run_strategy  # noqa: E402
-from codesign_ocp.strategies.base import CoDesignSetup  # noqa: E402
 
 
 def _jsonable(o):
@@ -130,22 +129,21 @@ def main(argv=None) -> int:
     save()
 
     results = {"initial design": init["result"], "co-design": val["result"]}
+    sharp = float(spec.strategy_options.get("values", [cfg.sharpness])[-1])
     if not args.skip_sequential:
-        t = time.perf_counter()
-        setup = CoDesignSetup(spec.problem, spec.transcription, opts)
-        seq = sequential_design(spec.problem, setup=setup,
-                                sharpness=spec.strategy_options.get("values", [None])[-1],
-                                design_step=spec.strategy_options.get("design_step", 0.05))
+        seq = sequential_design(cfg, sharpness=sharp)
         vs = validate(seq.design, cfg)
-        out["sequential"] = {"success": seq.success, "nlp_objective": seq.objective,
-                             "design": seq.design, "time_total_s": time.perf_counter() - t,
-                             "stages": seq.stages, "validated": summary_entry(vs)}
+        out["sequential"] = {"method": "single shooting: plant with the initial gains, then "
+                                       "the gains", "success": seq.success,
+                             "objective": seq.objective, "design": seq.design,
+                             "time_total_s": seq.time_s, "stages": seq.stages,
+                             "validated": summary_entry(vs)}
         results["sequential"] = vs["result"]
-        print(f"sequential: NLP J = {seq.objective:.4f}, validated J = {vs['cost']:.4f}",
-              flush=True)
+        print(f"sequential: J = {seq.objective:.4f} in {seq.time_s:.0f} s, validated J = "
+              f"{vs['cost']:.4f}", flush=True)
         save()
     if not args.skip_baseline:
-        bl = single_shooting(cfg)
+        bl = single_shooting(cfg, sharpness=sharp)
         out["single_shooting"] = {"success": bl.success, "objective": bl.objective,
                                   "design": bl.design, "time_total_s": bl.time_s,
                                   "stages": bl.stages}

@@ -15,7 +15,11 @@ from codesign_ocp.models.drone import VALIDATION_200S, simulate
 from codesign_ocp.models.drone.problem import DroneProblemConfig
 from codesign_ocp.models.drone.reference import MinJerkReference
 from codesign_ocp.models.drone.system import Scenario
-from codesign_ocp.models.drone.validation import ShootingObjective
+from codesign_ocp.models.drone.validation import (
+    ShootingObjective,
+    sequential_design,
+    single_shooting,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 SHORT = ROOT / "problems" / "tethered_drone" / "ground_short.yaml"
@@ -32,6 +36,37 @@ def test_shooting_gradient_matches_finite_differences():
         e[i] = h
         fd = (obj(d0 + e)[0] - obj(d0 - e)[0]) / (2 * h)
         assert abs(g[i] - fd) < 1e-2 * scale  # CVODES rtol 1e-6 limits the differences
+
+
+def test_shooting_constraint_gradient_matches_finite_differences():
+    obj = ShootingObjective(DroneProblemConfig(scenario=LEG, N=50), sample_dt=2.0,
+                            rtol=1e-10, atol=1e-10, max_num_steps=200000)
+    d0 = DroneProblemConfig().design.vector
+    _, _, c, dc = obj.evaluate(d0)
+    assert c.shape == (20,) and np.all(c > 0)  # 10 samples of lt <= L_tot, then xs <= xsmax
+    h = 1e-3
+    e = np.zeros(6)
+    e[3] = h  # KPROP: the reel speed, hence lt and xs
+    fd = (obj.evaluate(d0 + e)[2] - obj.evaluate(d0 - e)[2]) / (2 * h)
+    assert np.abs(fd).max() > 1e-2
+    assert np.allclose(dc[:, 3], fd, atol=1e-3 * np.abs(fd).max())
+
+
+def test_shooting_marks_a_failed_simulation():
+    obj = ShootingObjective(DroneProblemConfig(scenario=LEG, N=50), max_num_steps=5)
+    J, g = obj(DroneProblemConfig().design.vector)
+    assert J == obj.failure_cost and not g.any() and obj.failures == 1
+
+
+def test_sequential_and_codesign_by_shooting_on_the_first_leg():
+    cfg = DroneProblemConfig(scenario=LEG, N=50, sharpness=1000.0, stops=True)
+    j0 = ShootingObjective(cfg)(cfg.design.vector)[0]
+    seq = sequential_design(cfg)
+    co = single_shooting(cfg)
+    assert seq.success and co.success
+    # the plant phase keeps the initial gains; the co-design is at least as good as both
+    assert seq.design["KINT"] != cfg.design.KINT and seq.stages[0]["objective"] < j0
+    assert co.objective <= seq.objective + 1e-6 < j0
 
 
 @pytest.mark.slow

@@ -3,7 +3,7 @@
 - `validate`: re-simulate a design with the validation model (51 lumped segments, exact
   switching law, CVODES) over a flight; the validated cost of every design in the results.
 - `sequential_design`: plant first with the control parameters fixed at their initial values,
-  then the control parameters for that plant — both on the same NLP, by trust-region steps.
+  then the control parameters for that plant — both by the single shooting below.
 - `single_shooting`: the six design variables only; the closed loop of the NLP model simulated
   inside the objective by CVODES, its gradient from CVODES forward sensitivities; SLSQP with
   the bounds and the threshold constraints.
@@ -18,8 +18,6 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
 
-from ...strategies.base import CoDesignSetup, stage_summary
-from ...strategies.continuation import collocation_simulation_guess, trust_region_steps
 from . import station
 from .problem import DroneProblemConfig, model_parts
 from .station import DESIGN_NAMES
@@ -86,32 +84,6 @@ class StagedResult:
     stages: list = field(default_factory=list)
     time_s: float = 0.0
     solution: object = None
-
-
-def _setup(problem, transcription, solver_options) -> CoDesignSetup:
-    opts = dict(solver_options or {})
-    return CoDesignSetup(problem, transcription or {"scheme": "radau", "degree": 3}, opts)
-
-
-def sequential_design(problem, transcription=None, solver_options=None, design_step=0.05,
-                      sharpness: float | None = None, setup: CoDesignSetup | None = None):
-    """Plant [xsmax, r] with KINT, KPROP, XI, XII at their initial values, then the control
-    parameters with that plant: two trust-region searches on the one NLP."""
-    t = time.perf_counter()
-    setup = setup or _setup(problem, transcription, solver_options)
-    params = {"sharpness": float(sharpness)} if sharpness else {}
-    w0 = collocation_simulation_guess(setup, {"sharpness": 100.0})  # softer for CVODES
-    init = {v.name: v.init for v in setup.nlp.designs}
-    cur = setup.solver.solve(guess=w0, fixed=init, parameters=params)
-    stages = [stage_summary("initial design fixed", cur)]
-    ctrl = {n: init[n] for n in station.XC_NAMES}
-    cur, st = trust_region_steps(setup, cur, params, design_step, fixed=ctrl, warm=True)
-    stages += [dict(s, stage="plant: " + s["stage"]) for s in st]
-    plant = {n: cur.design[n] for n in station.XP_NAMES}
-    fin, st = trust_region_steps(setup, cur, params, design_step, fixed=plant, warm=True)
-    stages += [dict(s, stage="control: " + s["stage"]) for s in st]
-    return StagedResult(dict(fin.design), fin.objective, bool(fin.success), stages,
-                        time.perf_counter() - t, fin)
 
 
 # ------------------------------------------------------------------ single shooting
@@ -211,43 +183,67 @@ class ShootingObjective:
 
 
 def single_shooting(cfg: DroneProblemConfig | None = None, sharpness: float | None = None,
-                    maxiter: int = 60) -> StagedResult:
-    """SLSQP over the six design variables with gradients from forward sensitivities; the
-    bounds, the threshold order and the sampled path constraints (`ShootingObjective`)."""
+                    maxiter: int = 100, start: np.ndarray | None = None,
+                    free: tuple[str, ...] = DESIGN_NAMES,
+                    objective: ShootingObjective | None = None) -> StagedResult:
+    """SLSQP over the design variables `free` (the others fixed at `start`, default the
+    initial design) with gradients from forward sensitivities; the bounds, the threshold
+    order and the sampled path constraints (`ShootingObjective`)."""
     cfg = cfg or DroneProblemConfig()
     t = time.perf_counter()
-    obj = ShootingObjective(cfg, sharpness)
+    obj = objective or ShootingObjective(cfg, sharpness)
+    n0, f0 = obj.evaluations, obj.failures
+    idx = np.array([DESIGN_NAMES.index(n) for n in free])
     lo = np.array([station.BOUNDS[n][0] for n in DESIGN_NAMES])
     hi = np.array([station.BOUNDS[n][1] for n in DESIGN_NAMES])
     span = hi - lo
+    d_start = np.array(cfg.design.vector if start is None else start, float)
+
+    def full(z):
+        d = d_start.copy()
+        d[idx] = lo[idx] + span[idx] * z
+        return d
+
     g = station.design_constraints  # <= 0
-
-    def gfun(z):
-        d = lo + span * z
-        return -np.array([float(v) for v in ca.vertsplit(ca.DM(g(ca.DM(d))))])
-
     dsym = ca.SX.sym("d", 6)
-    gj = ca.Function("gj", [dsym], [ca.jacobian(-g(dsym), dsym)])
-    cons = [{"type": "ineq", "fun": gfun,
-             "jac": lambda z: np.array(gj(lo + span * z)) * span[None, :]},
-            {"type": "ineq", "fun": lambda z: obj.evaluate(lo + span * z)[2],
-             "jac": lambda z: obj.evaluate(lo + span * z)[3] * span[None, :]}]
+    gf = ca.Function("g", [dsym], [-g(dsym), ca.jacobian(-g(dsym), dsym)])
+    cons = [{"type": "ineq", "fun": lambda z: np.array(gf(full(z))[0]).ravel(),
+             "jac": lambda z: np.array(gf(full(z))[1])[:, idx] * span[None, idx]},
+            {"type": "ineq", "fun": lambda z: obj.evaluate(full(z))[2],
+             "jac": lambda z: obj.evaluate(full(z))[3][:, idx] * span[None, idx]}]
 
     def f(z):
-        J, gr = obj(lo + span * z)
-        return J, gr * span
+        J, gr = obj(full(z))
+        return J, gr[idx] * span[idx]
 
-    z0 = (cfg.design.vector - lo) / span
-    res = minimize(f, z0, jac=True, method="SLSQP", bounds=[(0, 1)] * 6, constraints=cons,
-                   options={"maxiter": maxiter, "ftol": 1e-7})
-    d = lo + span * res.x
+    z0 = (d_start[idx] - lo[idx]) / span[idx]
+    res = minimize(f, z0, jac=True, method="SLSQP", bounds=[(0, 1)] * len(idx),
+                   constraints=cons, options={"maxiter": maxiter, "ftol": 1e-7})
+    d = full(res.x)
     return StagedResult(
         dict(zip(DESIGN_NAMES, map(float, d))), float(res.fun), bool(res.success),
-        [{"stage": "SLSQP", "status": str(res.message), "success": bool(res.success),
-          "iterations": int(res.nit), "simulations": obj.evaluations,
-          "failed_simulations": obj.failures}],
+        [{"stage": "SLSQP over " + ", ".join(free), "status": str(res.message),
+          "success": bool(res.success), "objective": float(res.fun),
+          "iterations": int(res.nit), "simulations": obj.evaluations - n0,
+          "failed_simulations": obj.failures - f0}],
         time.perf_counter() - t,
     )
+
+
+def sequential_design(cfg: DroneProblemConfig | None = None,
+                      sharpness: float | None = None) -> StagedResult:
+    """Sequential design by the same single shooting: the plant [xsmax, r] with KINT, KPROP,
+    XI, XII at their initial values, then the control parameters for that plant."""
+    cfg = cfg or DroneProblemConfig()
+    t = time.perf_counter()
+    obj = ShootingObjective(cfg, sharpness)
+    plant = single_shooting(cfg, free=station.XP_NAMES, objective=obj)
+    d_plant = np.array([plant.design[n] for n in DESIGN_NAMES])
+    ctrl = single_shooting(cfg, free=station.XC_NAMES, start=d_plant, objective=obj)
+    return StagedResult(ctrl.design, ctrl.objective, plant.success and ctrl.success,
+                        [dict(plant.stages[0], stage="plant: " + plant.stages[0]["stage"]),
+                         dict(ctrl.stages[0], stage="control: " + ctrl.stages[0]["stage"])],
+                        time.perf_counter() - t)
 
 
 __all__ = ["CODESIGN_60S", "sequential_design", "single_shooting", "validate"]
