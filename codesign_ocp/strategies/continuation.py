@@ -4,6 +4,11 @@ For closed loops where a single solve from the initial design stalls (large desi
 break the loop's trajectory faster than IPOPT can restore it), the same simultaneous NLP is
 solved in stages:
 
+0. ``design_search: hook``: the problem's own cheap search of the design first
+   (``problem.design_search_hook(parameters) -> {"design": {...}, "x0": {...}, "stage": {...}}``,
+   e.g. a single shooting over the design variables of a reduced model); the NLP then starts
+   from that design (and initial state) instead of the initial one: the NLP refines a design
+   a cheaper method found, and all that follows is the same;
 1. ``start``: the trajectory at the initial design — ``simulation`` (the generic CVODES
    simulation of the problem, sampled at every collocation point), ``scheme`` (the
    transcription's own equations stepped interval by interval, `stepping.scheme_guess`) or
@@ -64,10 +69,12 @@ def collocation_simulation_guess(
     parameters: dict,
     design: dict | None = None,
     x0_from: Solution | None = None,
+    x0: dict | None = None,
 ) -> np.ndarray:
     """The problem simulated (CVODES) at its initial design (or `design`), sampled at every
     grid and interior point of the transcription, as a scaled NLP vector. `x0_from`: take each
-    scenario's initial state from this solution (for a design whose start differs)."""
+    scenario's initial state from this solution (for a design whose start differs); `x0`:
+    {state name: value}, the initial state of every scenario."""
     from ..simulation import simulate
 
     nlp = setup.nlp
@@ -75,15 +82,15 @@ def collocation_simulation_guess(
     for lay in nlp.layouts:
         sc = lay.scenario
         tt = np.unique(np.r_[lay.grid(sc.tf), nlp.interior_times(lay, sc.tf).ravel()])
-        x0 = None
+        start = x0
         if x0_from is not None:
             X0 = x0_from.scenarios[sc.name].X[:, 0]
-            x0 = {v.name: float(X0[i]) for i, v in enumerate(nlp.states)}
+            start = {v.name: float(X0[i]) for i, v in enumerate(nlp.states)}
         sim = simulate(
             setup.problem,
             sc,
             design=design,
-            x0=x0,
+            x0=start,
             parameters=parameters,
             t_eval=tt,
             rtol=1e-7,
@@ -113,6 +120,23 @@ def _start(setup: CoDesignSetup, start: str, guess: Any, parameters: dict) -> tu
             continue
         raise ProblemError(f"continuation: start {start!r} is not simulation, scheme or problem")
     return None, "problem guess (" + "; ".join(tried) + ")"
+
+
+def _design_search(problem: Problem, how: str, parameters: dict) -> dict:
+    """The problem's own design search (``design_search: hook``)."""
+    hook = getattr(problem, "design_search_hook", None)
+    if how != "hook":
+        raise ProblemError(f"continuation: design_search must be 'hook', got {how!r}")
+    if not callable(hook):
+        raise ProblemError(f"continuation: design_search: problem {problem.name!r} has no "
+                           "design_search_hook")
+    t = time.perf_counter()
+    found = dict(hook(dict(parameters)))
+    found.setdefault("stage", {"stage": "design search (problem hook)", "status": "done",
+                               "success": True, "objective": None, "iterations": 0})
+    found["stage"].setdefault("time_solve_s", time.perf_counter() - t)
+    found["stage"].setdefault("time_build_s", 0.0)
+    return found
 
 
 def _box(setup: CoDesignSetup, design: dict, delta: float) -> dict:
@@ -245,6 +269,7 @@ def continuation(
     step_max_iter: int | None = None,
     restore: bool = False,
     restore_max_iter: int | None = None,
+    design_search: str | None = None,
     **_: Any,
 ) -> StrategyResult:
     setup = CoDesignSetup(problem, transcription, solver_options)
@@ -260,7 +285,17 @@ def continuation(
     params = {parameter: float(values[0])} if parameter else {}
     stages: list[dict] = []
     t0 = time.perf_counter()
-    w0, how = _start(setup, start, guess, {**params, **(start_parameters or {})})
+    fixed = {v.name: v.init for v in nlp.designs}
+    sim_params = {**params, **(start_parameters or {})}
+    if design_search is not None:
+        found = _design_search(problem, design_search, params)
+        stages.append(found["stage"])
+        fixed = {**fixed, **found["design"]}
+        t0 = time.perf_counter()
+        w0 = collocation_simulation_guess(setup, sim_params, design=fixed, x0=found.get("x0"))
+        how = "simulation at the searched design"
+    else:
+        w0, how = _start(setup, start, guess, sim_params)
     stages.append(
         {
             "stage": f"start: {how}",
@@ -272,10 +307,10 @@ def continuation(
             "time_solve_s": time.perf_counter() - t0,
         }
     )
-    fixed = {v.name: v.init for v in nlp.designs}
     if fixed_start or design_step <= 0:
         cur = solver.solve(guess=w0, fixed=fixed, parameters=params)
-        stages.append(stage_summary("initial design fixed", cur))
+        label = "searched design fixed" if design_search else "initial design fixed"
+        stages.append(stage_summary(label, cur))
     else:  # the initial design may violate a path constraint: start in its box, free
         box = _box(setup, fixed, float(design_step))
         cur = solver.solve(guess=w0, design_bounds=box, parameters=params)

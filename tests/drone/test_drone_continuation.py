@@ -52,3 +52,30 @@ def test_max_design_step_caps_the_box():
 def test_step_max_iter_must_be_a_positive_integer():
     with pytest.raises(ProblemError, match="step_max_iter"):
         _run(design_step=0.05, step_max_iter=0)
+
+
+def test_design_search_hook_sets_the_start_design():
+    """`design_search: hook`: the problem's own search supplies the start design; the NLP
+    is solved there with the design fixed (J(b) = 12 / b² + 3 b²), then refined."""
+    pb = actuator_sizing(N=40)
+    calls = []
+
+    def hook(parameters):
+        calls.append(parameters)
+        return {"design": {"b": 1.3}, "stage": {"stage": "design search: test", "status": "ok",
+                                                "success": True, "objective": None,
+                                                "iterations": 0}}
+
+    pb.design_search_hook = hook
+    res = run_strategy("continuation", pb, TRANSCRIPTION, {"tol": 1e-9},
+                       design_search="hook", validate=False)
+    assert calls == [{}]
+    assert res.stages[0]["stage"] == "design search: test"
+    fixed = next(s for s in res.stages if s["stage"] == "searched design fixed")
+    assert fixed["objective"] == pytest.approx(12 / 1.3**2 + 3 * 1.3**2, rel=5e-3)
+    assert res.success and res.solution.design["b"] == pytest.approx(np.sqrt(2), rel=1e-3)
+
+
+def test_design_search_needs_the_hook():
+    with pytest.raises(ProblemError, match="design_search_hook"):
+        _run(design_search="hook")

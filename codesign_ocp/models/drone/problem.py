@@ -198,21 +198,24 @@ class QuasiStaticTether:
         x0, y0 = self._points(H, VA, s)
         q = ca.SX.sym("q", 2 * (n - 1))
         Ls, sp, rs = ca.SX.sym("L"), ca.SX.sym("span"), ca.SX.sym("rise")
+        sw = self.switching or Switching("exact")
+        ks = ca.SX.sym("sharpness")  # a symbol in the NLP: an input of the step Functions
         px = ca.horzcat(0, q[: n - 1].T, sp)
         py = ca.horzcat(0, q[n - 1 :].T, rs)
         zero = ca.SX.zeros(1, n + 1)
         ten, ex, ey, _ = tether.segment_forces(px, py, zero, zero, Ls, tp, None)
         fx, fy = ten * ex, ten * ey
         m_node = tp.rho * Ls / n
-        lift = tether.ground_contact(py[1:-1] + (tp.ground_z or 0), 0, Ls / n, tp, self.switching)
+        lift = tether.ground_contact(py[1:-1] + (tp.ground_z or 0), 0, Ls / n, tp,
+                                     Switching(sw.law, ks))
         res = ca.vertcat((fx[1:] - fx[:-1]).T, (fy[1:] - fy[:-1] + lift).T - m_node * tp.g)
         newton = ca.Function(
-            "chain_newton", [q, Ls, sp, rs], [q - ca.solve(ca.jacobian(res, q), res)]
+            "chain_newton", [q, Ls, sp, rs, ks], [q - ca.solve(ca.jacobian(res, q), res)]
         )
         half = 0.5 * m_node * tp.g
         ends = ca.Function(
             "chain_ends",
-            [q, Ls, sp, rs],
+            [q, Ls, sp, rs, ks],
             [
                 ca.vertcat(fx[0], fy[0] - half),
                 -ca.vertcat(fx[-1], fy[-1]) - ca.vertcat(0, half),
@@ -222,8 +225,8 @@ class QuasiStaticTether:
         )
         qk = ca.vertcat(x0.T, y0.T)
         for _ in range(self.chain_steps):
-            qk = newton(qk, L, span, rise)
-        fa, fe, t, _ = ends(qk, L, span, rise)
+            qk = newton(qk, L, span, rise, sw.sharpness)
+        fa, fe, t, _ = ends(qk, L, span, rise, sw.sharpness)
         return fa, fe, t
 
 
@@ -410,7 +413,24 @@ def build_problem(cfg: DroneProblemConfig | None = None, name: str = "tethered_d
     )
     pb.drone_config = cfg  # for tools: validation, figures
     pb.validation_hook = lambda design: validation_record(cfg, design)
+    pb.design_search_hook = lambda parameters: shooting_search(cfg, parameters)
     return pb
+
+
+def shooting_search(cfg: DroneProblemConfig, parameters: dict) -> dict:
+    """The continuation strategy's ``design_search: hook``: single shooting over the six
+    design variables on this NLP model (CVODES with sensitivities; seconds, not minutes), and
+    the rest state at the design found."""
+    from .validation import single_shooting
+
+    k = float(parameters.get("sharpness", cfg.sharpness))
+    res = single_shooting(cfg, sharpness=k)
+    d = np.array([res.design[n] for n in DESIGN_NAMES])
+    x0 = rest_state(cfg, d, k)
+    names = model_parts(cfg, k).state_names
+    stage = dict(res.stages[0], stage="design search: single shooting (" +
+                 res.stages[0]["status"] + ")", time_solve_s=res.time_s, time_build_s=0.0)
+    return {"design": res.design, "x0": dict(zip(names, map(float, x0))), "stage": stage}
 
 
 def validation_record(cfg: DroneProblemConfig, design: dict, segments: int = 51) -> dict:

@@ -31,8 +31,8 @@ class TetherParams:
     ``damping_law``: ``fix`` β (v_{i+1} - v_i)·e_i; ``thesis`` (3.23) β |v_{i+1} - v_i|.
     ``tension_scale``: width of the smoothed max(0, ·) is tension_scale / sharpness [N].
     ``ground_z``: height of the ground [m] (None: no ground). A node at depth δ below it is
-    pushed up by a one-sided frictionless contact of Hunt-Crossley type, max(0, ls δ (k_g -
-    c_g vz)), k_g = ``ground_stiffness`` [N/m per m of tether], c_g = ``ground_damping``
+    pushed up by a one-sided frictionless contact of Hunt-Crossley type, ls δ max(0, k_g -
+    c_g vz), k_g = ``ground_stiffness`` [N/m per m of tether], c_g = ``ground_damping``
     [N s/m² per m] (its default damps a 1 m segment resting on the ground about critically).
     Not in the thesis or SPEC (an addition, see docs/results/tethered_drone.md): without a
     ground, a slack tether hangs below a station on the ground, and its weight there pulls the
@@ -147,7 +147,10 @@ def ground_contact(z: Num, vz: Num, ls: Num, tp: TetherParams,
         return 0 * z
     sw = switching or EXACT
     depth = sw.max0(tp.ground_z - z, 1e-2)
-    return sw.max0(ls * depth * (tp.ground_stiffness - tp.ground_damping * vz), tp.tension_scale)
+    # the factor, not the force, is clipped: the smoothed clip of a zero force would lift
+    # every node in the air by scale·ln 2 / sharpness
+    k = tp.ground_stiffness
+    return ls * depth * sw.max0(k - tp.ground_damping * vz, k)
 
 
 def unpack_nodes(xi: Num, n_segments: int) -> tuple[Num, Num, Num, Num]:
