@@ -74,7 +74,6 @@ def main(argv=None) -> int:
                              else args.file), "overrides": args.set,
                  "transcription": spec.transcription, "ipopt": opts,
                  "nlp_model": {"tether": cfg.tether_model, "segments": cfg.segments,
-                               "chain_newton_steps": cfg.chain_newton_steps,
                                "catenary_newton_steps": cfg.catenary_newton_steps,
                                "N": cfg.N, "h_s": (cfg.scenario.tf - cfg.scenario.reference.t0)
                                / cfg.N, "sharpness": cfg.sharpness}}

@@ -2,10 +2,9 @@ name: tethered_drone_ground
 description: >-
   Tethered drone with a winch-spring ground station (SPEC §3, thesis ch. 3): simultaneous
   co-design of xp = [xsmax, r] and xc = [KINT, KPROP, XI, XII] over the 60 s flight
-# Status: `OMP_NUM_THREADS=1 codesign solve ground.yaml` does NOT converge on this 60 s flight
-# within 15 minutes (SPRAL fixed the Restoration_Failed; the design steps then creep, see
-# docs/results/tethered_drone.md); ground_short.yaml (the first 20 s leg) converges.
-# `codesign simulate ground.yaml --set model.options.mode=validation` runs the 200 s flight.
+# `OMP_NUM_THREADS=1 codesign solve ground.yaml`: the simultaneous co-design of the 60 s flight
+# (strategy below); `codesign simulate ground.yaml --set model.options.mode=validation` runs
+# the 200 s flight (51 segments, exact switching law).
 # Values marked [R] are reconstructed (the thesis text stops in §3.3.1): see SPEC.md §3 and
 # docs/results/tethered_drone.md. [fix] marks a deliberate correction of a printed formula.
 model:
@@ -16,10 +15,12 @@ model:
     # integrates)
     mode: codesign
     nlp:
-      tether: quasi_static        # elastic catenary in equilibrium (or: dynamic, lumped)
-      segments: 10                # lumped segments of the NLP tether (dynamic / chain)
-      chain_newton_steps: 0       # > 0: the 10-segment chain's equilibrium from the catenary
-      catenary_newton_steps: 6    # fixed Newton steps of the catenary inside the expression
+      # quasi_static: the lumped chain of `segments` segments at rest (two unknowns by Newton
+      # steps inside the expression); catenary: the continuous elastic catenary; dynamic:
+      # the lumped tether with its node states
+      tether: quasi_static
+      segments: 10                # lumped segments of the NLP tether
+      catenary_newton_steps: 6    # fixed Newton steps of the catenary (the chain's start)
       N: 300                      # grid intervals over 60 s (h = 0.2 s)
       sharpness: 1000             # smoothing of every switch: width = scale / sharpness
       stops: true                 # stop springs in the NLP (false: 0 <= xs <= xsmax constrained)
@@ -91,23 +92,20 @@ solver:
   # build, factors it and solves the fixed-design NLP in 4 iterations. Run with
   # OMP_NUM_THREADS=1 on a shared machine (SPRAL is OpenMP-parallel).
   ipopt: {tol: 1.0e-6, max_iter: 1000, linear_solver: spral}
-# The NLP is solved in warm-started stages (codesign_ocp/strategies/continuation.py): start
-# from a simulation, the initial design fixed, then trust-region steps on the design; a step
-# that does not converge in step_max_iter iterations is restored: the loop simulated at that
-# step's design, the NLP solved with the design fixed there (restore_max_iter), kept if the
-# cost fell; at the end the full problem. docs/results/tethered_drone.md has what this gives.
+# The NLP is solved in warm-started stages (codesign_ocp/strategies/continuation.py): first the
+# problem's own design search (`design_search: hook`: single shooting over the six design
+# variables with CVODES sensitivities on this NLP model, about a minute), then the NLP from the
+# CVODES simulation at that design with the design fixed, then the full NLP with every design
+# variable free (the reported solution). From the initial design instead (trust-region steps on
+# the design, `design_step` > 0) the NLP creeps: 15 minutes were not enough
+# (docs/results/tethered_drone.md).
 strategy:
   name: continuation
   options:
+    design_search: hook
     start: simulation
-    start_parameters: {sharpness: 1000}   # the simulated start at the NLP's own sharpness
-    fixed_start: true             # with SPRAL the initial design's fixed NLP solves (4 it.)
-    design_step: 0.05             # box: 5 % of each bound range around the last design
-    max_design_step: 0.4
-    step_max_iter: 10             # a coupled step is a few Newton steps on the whole loop
-    restore: true
-    restore_max_iter: 25
-    max_steps: 100
+    fixed_start: true
+    design_step: 0
     parameter: sharpness
     values: [1000]
 output: {dir: runs/tethered_drone_ground}

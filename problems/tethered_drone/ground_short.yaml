@@ -12,10 +12,11 @@ model:
     # integrates)
     mode: codesign
     nlp:
-      tether: quasi_static        # elastic catenary in equilibrium (or: dynamic, lumped)
-      segments: 10                # lumped segments of the NLP tether (dynamic / chain)
-      chain_newton_steps: 0       # > 0: the 10-segment chain's equilibrium from the catenary
-      catenary_newton_steps: 6    # fixed Newton steps of the catenary inside the expression
+      # catenary: the continuous elastic catenary at rest; quasi_static: the lumped chain of
+      # `segments` segments at rest; dynamic: the lumped tether with its node states
+      tether: catenary
+      segments: 10                # lumped segments (quasi_static, dynamic)
+      catenary_newton_steps: 6    # fixed Newton steps of the catenary (the chain's start)
       N: 100                      # grid intervals over 20 s (h = 0.2 s)
       sharpness: 1000             # smoothing of every switch: width = scale / sharpness
       stops: true                 # stop springs in the NLP (false: 0 <= xs <= xsmax constrained)

@@ -27,7 +27,7 @@ SHORT = ROOT / "problems" / "tethered_drone" / "ground_short.yaml"
 
 def test_quasi_static_catenary_matches_the_reference_solver():
     tp = tether.TetherParams(ground_z=None)  # the free-hanging catenary
-    q = QuasiStaticTether(tp, 10, 0)
+    q = QuasiStaticTether(tp, 0)
     s, h, L = ca.SX.sym("s"), ca.SX.sym("h"), ca.SX.sym("L")
     z, _ = q.catenary(s, h, L)
     f = ca.Function("f", [s, h, L], [z])
@@ -53,23 +53,29 @@ def test_slack_tether_on_the_ground_matches_the_lumped_chain(span, rise, length)
     assert free.VA < 0  # without a ground it would sag below the base
     xi, fa, fe = tether.static_nodes(span, rise, length, tp, 51)
     assert xi[2::4].min() > -2e-3
-    q = QuasiStaticTether(tp, 51, 0, switching=Switching("smooth", 1000.0))
-    fa_q, fe_q, _ = (np.array(v).ravel() for v in q.planar_forces(span, rise, length))
-    assert fe_q == pytest.approx(fe, rel=1e-2)
-    assert fa_q[0] == pytest.approx(fa[0], rel=1e-2)
-    assert abs(fa_q[1]) < 1e-2 * fa_q[0]  # the ground takes the vertical part
+    for segments in (0, 51):  # the catenary with a touchdown; the chain's flat segments
+        q = QuasiStaticTether(tp, segments, switching=Switching("smooth", 1000.0))
+        fa_q, fe_q, _ = (np.array(v).ravel() for v in q.planar_forces(span, rise, length))
+        assert fe_q == pytest.approx(fe, rel=1e-2)
+        assert fa_q[0] == pytest.approx(fa[0], rel=1e-2)
+        # the ground takes the vertical part (the chain's base: half a node's weight)
+        assert fa_q[1] == pytest.approx(fa[1], abs=2e-2 * fa[0])
     # the chain: only its first half segment weighs on the base
     assert fa[1] == pytest.approx(-0.5 * tp.rho * tp.g * length / 51, abs=5e-3 * fa[0])
 
 
-def test_chain_newton_steps_reach_the_lumped_static_equilibrium():
-    tp = tether.TetherParams()
-    span, rise, length = 9.5, 19.6, 21.8
-    _, fa, fe = tether.static_nodes(span, rise, length, tp, 10)
-    q = QuasiStaticTether(tp, 10, 3)
+@pytest.mark.parametrize("segments", [10, 51])
+@pytest.mark.parametrize("span, rise, length", [(9.5, 19.6, 21.8), (30.0, 20.0, 36.5),
+                                                (40.0, 30.0, 50.5), (20.0, 35.0, 41.0)])
+def test_quasi_static_chain_is_the_lumped_static_equilibrium(segments, span, rise, length):
+    """The chain's two-unknown statics (Newton steps inside the expression) against the
+    lumped model's rootfinder on all 2 (Ns - 1) node coordinates, in the air."""
+    tp = tether.TetherParams(ground_z=None)
+    _, fa, fe = tether.static_nodes(span, rise, length, tp, segments)
+    q = QuasiStaticTether(tp, segments)
     fa_q, fe_q, _ = q.planar_forces(span, rise, length)
-    assert np.allclose(np.array(fa_q).ravel(), fa, rtol=1e-6)
-    assert np.allclose(np.array(fe_q).ravel(), fe, rtol=1e-6)
+    assert np.allclose(np.array(fa_q).ravel(), fa, rtol=1e-6, atol=1e-8)
+    assert np.allclose(np.array(fe_q).ravel(), fe, rtol=1e-6, atol=1e-8)
 
 
 def test_rest_state_is_an_equilibrium_in_the_middle_of_zone_two():

@@ -60,12 +60,12 @@ def test_mixer_inverse_and_saturation():
     omega = np.array([100.0, 130.0, 110.0, 120.0])
     u = qc.rotor_inputs(ca.DM(omega), QP)
     w, u_applied = qc.rotor_speeds(u, QP)
-    np.testing.assert_allclose(_num(w), omega, rtol=1e-12)
+    np.testing.assert_allclose(_num(w), omega, rtol=1e-9)  # √(Ω² + 1e-6)
     np.testing.assert_allclose(_num(u_applied), _num(u), rtol=1e-12)
     # a huge roll command saturates one rotor at 250 rad/s and another at 0
     w, u_applied = qc.rotor_speeds(ca.DM([107.0, 500.0, 0, 0]), QP)
     w = _num(w)
-    assert w.max() == pytest.approx(250.0) and w.min() == pytest.approx(0.0)
+    assert w.max() == pytest.approx(250.0) and w.min() == pytest.approx(0.0, abs=1e-3)
     assert _num(u_applied)[1] < 500.0
 
 

@@ -6,8 +6,8 @@
   ``validation`` builds the validation model (dynamic lumped tether with
   ``validation.segments`` segments, exact switching law) over the validation flight, which is
   what ``codesign simulate`` integrates.
-- ``nlp``: ``tether`` (quasi_static | dynamic), ``segments``, ``chain_newton_steps``,
-  ``catenary_newton_steps``, ``N``, ``sharpness``.
+- ``nlp``: ``tether`` (quasi_static | catenary | dynamic), ``segments``,
+  ``catenary_newton_steps``, ``N``, ``sharpness``, ``stops``.
 - ``validation``: ``segments`` (51), ``N`` (output intervals of the simulation).
 - ``quad``, ``tether``, ``station``, ``controller``, ``weights``: the physical constants, by the
   field names of QuadParams, TetherParams, StationParams, ControllerSpec, CostWeights.
@@ -44,7 +44,7 @@ _TOP = {
     "initial_design", "flights",
 }  # fmt: skip
 _NLP = {
-    "tether", "segments", "chain_newton_steps", "catenary_newton_steps", "N", "sharpness", "stops",
+    "tether", "segments", "catenary_newton_steps", "N", "sharpness", "stops",
 }  # fmt: skip
 _VAL = {"segments", "N"}
 
@@ -139,7 +139,6 @@ def parse_options(options: dict | None) -> tuple[str, DroneProblemConfig, dict]:
             N=nlp.get("N", 300),
             tether_model=nlp.get("tether", "quasi_static"),
             segments=nlp.get("segments", 10),
-            chain_newton_steps=nlp.get("chain_newton_steps", 0),
             catenary_newton_steps=nlp.get("catenary_newton_steps", 6),
             sharpness=float(nlp.get("sharpness", 1000.0)),
             design=design,

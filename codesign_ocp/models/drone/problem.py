@@ -1,18 +1,20 @@
 """The tethered-drone co-design Problem (SPEC §3.3–§3.4): plant xp = [xsmax, r], control
 xc = [KINT, KPROP, XI, XII], the closed loop of drone, tether and winch-spring station.
 
-Two tether models for the NLP:
+Three tether models for the NLP:
 
-- ``quasi_static`` (default): the tether is in static equilibrium at every instant (its axial
-  modes, near 10³ rad/s, are two orders faster than the drone and the winch). The end forces
-  are closed expressions of the drone position and the free length: the elastic catenary's two
-  unknowns (horizontal tension H, vertical tension VA at the base) by a fixed number of Newton
-  steps from the inextensible catenary (or the straight stretched tether), inside the
-  expression, so the NLP has no stiff mode and no extra unknowns. With
-  ``chain_newton_steps`` > 0 the forces are those of the ``segments``-segment lumped chain in
-  static equilibrium, by Newton steps on its 2 (Ns - 1) node equations from the catenary's
-  material points (0: the catenary itself, the chain's limit of many segments).
+- ``quasi_static`` (default): the ``segments``-segment lumped chain of the validation model in
+  static equilibrium at every instant (its axial modes, near 10³ rad/s, are two orders faster
+  than the drone and the winch). Its statics has two unknowns (horizontal tension H, vertical
+  tension of the first segment), found by a fixed number of Newton steps inside the
+  expression from the continuous catenary: closed expressions of the drone position and the
+  free length, no stiff mode, no extra unknowns, the same cost for 10 or 51 segments.
+- ``catenary``: the continuous elastic catenary (the chain's limit of many segments), the same
+  way (two unknowns H, VA by Newton steps from the inextensible catenary).
 - ``dynamic``: the lumped-mass tether of the validation model, 4 (Ns - 1) node states (stiff).
+
+With a ground at the base (``tether.ground_z``), a slack tether lies on it up to a touchdown
+point instead of hanging below the base.
 
 The initial state is the static equilibrium of the loop at the first waypoint (SPEC §3.3), as
 boundary constraints of the design: when the design changes, the start stays at rest.
@@ -31,7 +33,7 @@ from . import station, tether
 from .tether import catenary_start
 from .reference import check_reach
 from .station import DESIGN_NAMES, StationDesign
-from .switching import Switching
+from .switching import Switching, softplus
 from .system import (
     CODESIGN_60S,
     REF_NAMES,
@@ -59,9 +61,8 @@ class DroneProblemConfig:
     params: SystemParams = field(default_factory=SystemParams)
     scenario: Scenario = CODESIGN_60S
     N: int = 300
-    tether_model: str = "quasi_static"  # or "dynamic"
+    tether_model: str = "quasi_static"  # or "catenary", "dynamic"
     segments: int = 10
-    chain_newton_steps: int = 0
     catenary_newton_steps: int = 6
     sharpness: float = 100.0
     design: StationDesign = field(default_factory=StationDesign)
@@ -71,17 +72,14 @@ class DroneProblemConfig:
     stops: bool = False
 
     def __post_init__(self) -> None:
-        if self.tether_model not in ("quasi_static", "dynamic"):
+        if self.tether_model not in ("quasi_static", "catenary", "dynamic"):
             raise ValueError(
-                f"tether_model: 'quasi_static' or 'dynamic', got {self.tether_model!r}"
+                "tether: 'quasi_static', 'catenary' or 'dynamic', got "
+                f"{self.tether_model!r}"
             )
         tether.check_segments(self.segments)
         if int(self.N) != self.N or self.N < 1:
             raise ValueError(f"N: a positive integer is needed, got {self.N}")
-        if int(self.chain_newton_steps) != self.chain_newton_steps or self.chain_newton_steps < 0:
-            raise ValueError(
-                f"chain_newton_steps: an integer >= 0 is needed, got {self.chain_newton_steps}"
-            )
         if int(self.catenary_newton_steps) != self.catenary_newton_steps or (
             self.catenary_newton_steps < 1
         ):
@@ -114,17 +112,25 @@ def catenary_points(H, VA, s, w, EA):
 @dataclass
 class QuasiStaticTether:
     """End forces of the tether in static equilibrium between base and drone, as closed
-    expressions: the elastic catenary by ``catenary_steps`` Newton steps from
-    `catenary_start`, then (``chain_steps`` > 0) the Ns-segment lumped chain by Newton steps
-    on its node equations from the catenary's material points."""
+    expressions (no unknowns in the NLP).
+
+    ``segments`` = 0: the continuous elastic catenary, by ``catenary_steps`` Newton steps from
+    `catenary_start`. ``segments`` = Ns > 0: the Ns-segment lumped chain of the validation
+    model at rest. Its statics has two unknowns too: with H the horizontal tension and V0 the
+    vertical tension of the first segment, segment i carries V0 + i m g (m the node mass),
+    its direction and stretched length ls (1 + T_i / EA) follow, and the sum of the segments
+    must reach the drone — a discrete catenary, solved by ``chain_steps`` Newton steps from
+    the continuous one (the same smoothness and cost as the catenary, for any Ns).
+    """
 
     tp: tether.TetherParams
     segments: int
-    chain_steps: int
     catenary_steps: int = 6
+    chain_steps: int = 2  # from the catenary's solution: 1e-8 relative (tests)
     # a ground at the base's height (tp.ground_z not None): a slack tether lies on it from the
-    # base to a touchdown point and hangs from there (the mooring-line catenary); the
-    # switch between hanging and lying is smoothed by `switching`
+    # base to a touchdown point and hangs from there (the mooring-line catenary; for the
+    # chain: segments whose vertical tension would be negative lie flat); the switch between
+    # hanging and lying is smoothed by `switching`
     switching: Switching | None = None
 
     @property
@@ -133,25 +139,43 @@ class QuasiStaticTether:
 
     @property
     def EA(self) -> float:
-        return self.tp.effective_EA(self.segments)
+        return self.tp.effective_EA(max(self.segments, 1))
 
-    def catenary(self, span, rise, L):
-        """(H, VA) of the elastic catenary."""
-        H, VA = catenary_start(span, rise, L, self.w, self.EA,
-                               ground=self.tp.ground_z is not None)
+    def _newton(self, name, end, z0, span, rise, L):
+        """Fixed Newton steps on end(H, V, L, switching) = (span, rise) from z0 = (H, V); the
+        sharpness is an input of the step Function (a symbol in the NLP)."""
         z = ca.SX.sym("z", 2)
-        ps = ca.SX.sym("p", 4)  # span, rise, length, sharpness (a symbol in the NLP)
+        ps = ca.SX.sym("p", 4)  # span, rise, length, sharpness
         sw = self.switching or Switching("exact")
-        x, y = self._end(z[0], z[1], ps[2], Switching(sw.law, ps[3]))
+        x, y = end(z[0], z[1], ps[2], Switching(sw.law, ps[3]))
         r = ca.vertcat(x - ps[0], y - ps[1])
         J = ca.jacobian(r, z)
         det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
+        det = ca.if_else(ca.fabs(det) > 1e-200, det, 1e-200)
         dz = ca.vertcat(J[1, 1] * r[0] - J[0, 1] * r[1], -J[1, 0] * r[0] + J[0, 0] * r[1]) / det
-        step = ca.Function("catenary_newton", [z, ps], [z - dz, r])
-        zk, p = ca.vertcat(H, VA), ca.vertcat(span, rise, L, sw.sharpness)
-        for _ in range(self.catenary_steps):
+        # far from the solution (states an integrator tries) keep H > 0 and the step bounded;
+        # inactive near the solution, where the steps are small
+        size = 0.5 * (ca.fabs(z[0]) + ca.fabs(z[1]))
+        dz = ca.vertcat(ca.fmin(dz[0], 0.5 * z[0]), ca.fmin(ca.fmax(dz[1], -size), size))
+        step = ca.Function(name, [z, ps], [z - dz, r])
+        steps = self.catenary_steps if name == "catenary_newton" else self.chain_steps
+        zk, p = z0, ca.vertcat(span, rise, L, sw.sharpness)
+        for _ in range(steps):
             zk = step(zk, p)[0]
         return zk, step(zk, p)[1]
+
+    def catenary(self, span, rise, L):
+        """(H, VA) of the continuous elastic catenary, and the end residual."""
+        H, VA = catenary_start(span, rise, L, self.w, self.EA,
+                               ground=self.tp.ground_z is not None)
+        return self._newton("catenary_newton", self._end, ca.vertcat(H, VA), span, rise, L)
+
+    def chain(self, span, rise, L):
+        """(H, V0) of the lumped chain at rest, and the end residual."""
+        z, _ = self.catenary(span, rise, L)
+        W = self.w * L / self.segments
+        return self._newton("chain_newton", self._chain_end, ca.vertcat(z[0], z[1] + 0.5 * W),
+                            span, rise, L)
 
     def _on_ground(self, VA, sw: Switching | None = None):
         """Vertical tension at the base with the ground taking any downward part, and the
@@ -167,15 +191,25 @@ class QuasiStaticTether:
         x, y = catenary_end(H, VAe, L - on_ground, self.w, self.EA)
         return on_ground * (1 + H / self.EA) + x, y
 
-    def _points(self, H, VA, s):
-        """Material points at unstretched arc lengths s (a row): on the ground up to the
-        touchdown, the hanging catenary beyond."""
-        VAe, on_ground = self._on_ground(VA)
+    def _chain_verticals(self, V0, L, sw: Switching | None = None):
+        """Vertical tension of every segment (a row), flat (zero) where lying on the ground.
+
+        Smooth law: the corner of max(V, 0) is rounded over a quarter of a node's weight
+        whatever the sharpness (a discrete chain touches down node by node; a sharper corner
+        makes the fixed Newton steps jump between segments)."""
+        n = self.segments
+        W = self.w * L / n
+        V = V0 + ca.DM(np.arange(n)).T * W
         if self.tp.ground_z is None:
-            return catenary_points(H, VA, s, self.w, self.EA)
-        sh = ca.fmax(s - on_ground, 0)
-        xh, yh = catenary_points(H, VAe, sh, self.w, self.EA)
-        return ca.fmin(s, on_ground) * (1 + H / self.EA) + xh, yh
+            return V
+        sw = sw or self.switching or Switching("exact")
+        return ca.fmax(V, 0) if sw.law == "exact" else softplus(V, 0.25 * W)
+
+    def _chain_end(self, H, V0, L, sw: Switching | None = None):
+        V = self._chain_verticals(V0, L, sw)
+        T = ca.sqrt(H**2 + V**2)
+        stretch = (L / self.segments) * (1 + T / self.EA) / T
+        return ca.sum2(stretch * H), ca.sum2(stretch * V)
 
     def planar_forces(self, span, rise, L):
         """(force on base, force on drone, [tension at base, tension at drone]) in the plane.
@@ -186,48 +220,19 @@ class QuasiStaticTether:
         if self.tp.ground_z is not None:
             sw = self.switching or Switching("exact")
             L = L - sw.max0(L - 0.99 * (span + rise), 1.0)
-        z, _ = self.catenary(span, rise, L)
-        H, VA = z[0], z[1]
-        if self.chain_steps == 0:
+        if self.segments == 0:
+            z, _ = self.catenary(span, rise, L)
+            H, VA = z[0], z[1]
             VB = VA + self.w * L
             VAe, _ = self._on_ground(VA)
             fa, fe = ca.vertcat(H, VAe), -ca.vertcat(H, VB)
             return fa, fe, ca.vertcat(ca.sqrt(H**2 + VAe**2), ca.sqrt(H**2 + VB**2))
-        n, tp = self.segments, self.tp
-        s = ca.DM(np.arange(1, n)).T * (L / n)
-        x0, y0 = self._points(H, VA, s)
-        q = ca.SX.sym("q", 2 * (n - 1))
-        Ls, sp, rs = ca.SX.sym("L"), ca.SX.sym("span"), ca.SX.sym("rise")
-        sw = self.switching or Switching("exact")
-        ks = ca.SX.sym("sharpness")  # a symbol in the NLP: an input of the step Functions
-        px = ca.horzcat(0, q[: n - 1].T, sp)
-        py = ca.horzcat(0, q[n - 1 :].T, rs)
-        zero = ca.SX.zeros(1, n + 1)
-        ten, ex, ey, _ = tether.segment_forces(px, py, zero, zero, Ls, tp, None)
-        fx, fy = ten * ex, ten * ey
-        m_node = tp.rho * Ls / n
-        lift = tether.ground_contact(py[1:-1] + (tp.ground_z or 0), 0, Ls / n, tp,
-                                     Switching(sw.law, ks))
-        res = ca.vertcat((fx[1:] - fx[:-1]).T, (fy[1:] - fy[:-1] + lift).T - m_node * tp.g)
-        newton = ca.Function(
-            "chain_newton", [q, Ls, sp, rs, ks], [q - ca.solve(ca.jacobian(res, q), res)]
-        )
-        half = 0.5 * m_node * tp.g
-        ends = ca.Function(
-            "chain_ends",
-            [q, Ls, sp, rs, ks],
-            [
-                ca.vertcat(fx[0], fy[0] - half),
-                -ca.vertcat(fx[-1], fy[-1]) - ca.vertcat(0, half),
-                ca.vertcat(ten[0], ten[-1]),
-                ca.norm_inf(res),
-            ],
-        )
-        qk = ca.vertcat(x0.T, y0.T)
-        for _ in range(self.chain_steps):
-            qk = newton(qk, L, span, rise, sw.sharpness)
-        fa, fe, t, _ = ends(qk, L, span, rise, sw.sharpness)
-        return fa, fe, t
+        z, _ = self.chain(span, rise, L)
+        H, V = z[0], self._chain_verticals(z[1], L)
+        half = 0.5 * self.w * L / self.segments  # the end nodes carry half a segment each
+        fa = ca.vertcat(H, V[0] - half)
+        fe = -ca.vertcat(H, V[-1] + half)
+        return fa, fe, ca.vertcat(ca.sqrt(H**2 + V[0] ** 2), ca.sqrt(H**2 + V[-1] ** 2))
 
 
 def _plane(base, pos, vel):
@@ -272,14 +277,14 @@ def model_parts(cfg: DroneProblemConfig, sharpness) -> DroneModelParts:
     ref = ca.SX.sym("ref", len(REF_NAMES))
     names = list(DRONE_STATES) + list(station.STATE_NAMES)
     scales = list(DRONE_SCALES) + [STATION_SCALES[n] for n in station.STATE_NAMES]
-    if cfg.tether_model == "quasi_static":
+    if cfg.tether_model in ("quasi_static", "catenary"):
         x = ca.SX.sym("x", len(names))
         xd, xst = x[0:12], x[12:17]
         if p.tether.ground_z is not None and p.tether.ground_z != p.base[2]:
             raise ValueError("tether.ground_z: the quasi-static tether models a ground at the "
                              f"base's height {p.base[2]} only, got {p.tether.ground_z}")
-        qs = QuasiStaticTether(p.tether, cfg.segments, cfg.chain_newton_steps,
-                               cfg.catenary_newton_steps, sw)
+        qs = QuasiStaticTether(p.tether, cfg.segments if cfg.tether_model == "quasi_static"
+                               else 0, cfg.catenary_newton_steps, switching=sw)
         l_free = xst[0] + xst[2]
         span, rise, axis, _ = _plane(base, xd[0:3], xd[3:6])
         fa, fe, ten = qs.planar_forces(span, rise, l_free)
@@ -419,12 +424,15 @@ def build_problem(cfg: DroneProblemConfig | None = None, name: str = "tethered_d
 
 def shooting_search(cfg: DroneProblemConfig, parameters: dict) -> dict:
     """The continuation strategy's ``design_search: hook``: single shooting over the six
-    design variables on this NLP model (CVODES with sensitivities; seconds, not minutes), and
-    the rest state at the design found."""
+    design variables (CVODES with sensitivities; a minute, not the NLP's many), and the rest
+    state at the design found. With the lumped chain in the NLP the search runs on the
+    continuous catenary (the chain's forces differ by about 0.5 %, its simulations cost 2-3
+    times more); the NLP refines the design on its own model anyway."""
     from .validation import single_shooting
 
     k = float(parameters.get("sharpness", cfg.sharpness))
-    res = single_shooting(cfg, sharpness=k)
+    search = replace(cfg, tether_model="catenary") if cfg.tether_model == "quasi_static" else cfg
+    res = single_shooting(search, sharpness=k)
     d = np.array([res.design[n] for n in DESIGN_NAMES])
     x0 = rest_state(cfg, d, k)
     names = model_parts(cfg, k).state_names

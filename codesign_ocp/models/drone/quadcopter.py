@@ -105,7 +105,9 @@ def rotor_speeds(u: Num, qp: QuadParams, switching: Switching = EXACT) -> tuple[
     """
     w2 = ca.mtimes(ca.DM(np.linalg.inv(mixing_matrix(qp))), u)
     w2 = switching.clamp(w2, qp.omega_min**2, qp.omega_max**2, qp.omega_max**2)
-    return ca.sqrt(w2), ca.mtimes(ca.DM(mixing_matrix(qp)), w2)
+    # a stopped rotor (Ω² = 0) would make the derivative of √ infinite, and 0·inf a NaN in
+    # the Jacobian of the loop (integrators fail on it); 1e-6 rad²/s² changes nothing else
+    return ca.sqrt(w2 + 1e-6), ca.mtimes(ca.DM(mixing_matrix(qp)), w2)
 
 
 def rotor_imbalance(omega: Num) -> Num:
