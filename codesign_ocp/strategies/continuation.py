@@ -5,10 +5,11 @@ break the loop's trajectory faster than IPOPT can restore it), the same simultan
 solved in stages:
 
 0. ``design_search: hook``: the problem's own cheap search of the design first
-   (``problem.design_search_hook(parameters) -> {"design": {...}, "x0": {...}, "stage": {...}}``,
-   e.g. a single shooting over the design variables of a reduced model); the NLP then starts
-   from that design (and initial state) instead of the initial one: the NLP refines a design
-   a cheaper method found, and all that follows is the same;
+   (``problem.design_search_hook(parameters) -> {"design": {...}, "x0": {...}, "stage": {...},
+   "guess": {scenario: {variable: (t, values)}}}``, e.g. a single shooting over the design
+   variables of a reduced model); the NLP then starts from that design and the search's
+   trajectory (``guess``; else the simulation from ``x0``) instead of the initial design: the
+   NLP refines a design a cheaper method found, and all that follows is the same;
 1. ``start``: the trajectory at the initial design — ``simulation`` (the generic CVODES
    simulation of the problem, sampled at every collocation point), ``scheme`` (the
    transcription's own equations stepped interval by interval, `stepping.scheme_guess`) or
@@ -292,8 +293,12 @@ def continuation(
         stages.append(found["stage"])
         fixed = {**fixed, **found["design"]}
         t0 = time.perf_counter()
-        w0 = collocation_simulation_guess(setup, sim_params, design=fixed, x0=found.get("x0"))
-        how = "simulation at the searched design"
+        if found.get("guess"):  # the search's own trajectory
+            w0 = nlp.initial_guess({"__design__": fixed, **found["guess"]})
+            how = "the design search's trajectory"
+        else:
+            w0 = collocation_simulation_guess(setup, sim_params, design=fixed, x0=found.get("x0"))
+            how = "simulation at the searched design"
     else:
         w0, how = _start(setup, start, guess, sim_params)
     stages.append(

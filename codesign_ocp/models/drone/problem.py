@@ -438,7 +438,30 @@ def shooting_search(cfg: DroneProblemConfig, parameters: dict) -> dict:
     names = model_parts(cfg, k).state_names
     stage = dict(res.stages[0], stage="design search: single shooting (" +
                  res.stages[0]["status"] + ")", time_solve_s=res.time_s, time_build_s=0.0)
-    return {"design": res.design, "x0": dict(zip(names, map(float, x0))), "stage": stage}
+    try:  # the NLP's own model simulated at the design found
+        t, X = _closed_loop(cfg, d, k, x0)
+    except RuntimeError:  # else the search's model
+        t, X = _closed_loop(search, d, k, rest_state(search, d, k))
+    guess = {"flight": {n: (t, X[i]) for i, n in enumerate(names)}}
+    return {"design": res.design, "x0": dict(zip(names, map(float, x0))), "stage": stage,
+            "guess": guess}
+
+
+def _closed_loop(cfg: DroneProblemConfig, design: np.ndarray, sharpness: float,
+                 x0: np.ndarray, dt: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """The NLP model's closed loop simulated by CVODES with the analytic reference, on a grid
+    of `dt` (the guess of the NLP at a searched design)."""
+    parts = model_parts(cfg, sharpness)
+    ref = cfg.scenario.reference
+    t = ca.SX.sym("t")
+    pr, vr, _ = ref.expression(t)
+    ode = ca.substitute(parts.xdot, parts.ref, ca.vertcat(pr, vr))
+    grid = np.linspace(ref.t0, ref.tf, int(round((ref.tf - ref.t0) / dt)) + 1)
+    F = ca.integrator("closed_loop", "cvodes", {"x": parts.x, "p": parts.design, "t": t,
+                                                 "ode": ode}, ref.t0, list(grid[1:]),
+                      {"abstol": 1e-8, "reltol": 1e-7, "max_num_steps": 100000})
+    X = np.array(F(x0=x0, p=design)["xf"])
+    return grid, np.column_stack([x0, X])
 
 
 def validation_record(cfg: DroneProblemConfig, design: dict, segments: int = 51) -> dict:
