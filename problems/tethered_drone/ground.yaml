@@ -15,13 +15,12 @@ model:
     # integrates)
     mode: codesign
     nlp:
-      # catenary: the continuous elastic catenary at rest (the limit of many segments; its
-      # end forces are within 0.5 % of the 10-segment chain's); quasi_static: the lumped chain
-      # of `segments` segments at rest (two unknowns by Newton steps inside the expression;
-      # with it the 60 s NLP did not converge, docs/results/tethered_drone.md); dynamic: the
-      # lumped tether with its node states
-      tether: catenary
-      segments: 10                # lumped segments (quasi_static, dynamic)
+      # quasi_static: the lumped chain of `segments` segments (the validation model's tether)
+      # at rest, two unknowns by Newton steps inside the expression; catenary: the continuous
+      # elastic catenary at rest (faster: 85 s instead of 255 s, validates 0.7 % worse);
+      # dynamic: the lumped tether with its node states
+      tether: quasi_static
+      segments: 51                # lumped segments of the NLP tether (Table 3.2)
       catenary_newton_steps: 6    # fixed Newton steps of the catenary (the chain's start)
       N: 300                      # grid intervals over 60 s (h = 0.2 s)
       sharpness: 1000             # smoothing of every switch: width = scale / sharpness

@@ -84,10 +84,10 @@ def test_short_codesign_converges_and_validates(tmp_path):
 
 @pytest.mark.slow
 def test_sixty_second_codesign_converges_within_fifteen_minutes_and_validates(tmp_path):
-    """Issue 5: `codesign solve ground.yaml` (the 60 s flight; the NLP's tether is the
-    continuous catenary, not a 10-segment chain) reaches Solve_Succeeded within 15 minutes;
-    the design re-simulated with 51 segments and the exact law is within 5 % of the NLP's cost
-    and better than the initial design."""
+    """Issue 5: `codesign solve ground.yaml` (the 60 s flight, the 51-segment chain at rest in
+    the NLP) reaches Solve_Succeeded within 15 minutes; the design re-simulated with 51
+    dynamic segments and the exact law is within 5 % of the NLP's cost and better than the
+    initial design."""
     from codesign_ocp.io.loader import load_problem
     from codesign_ocp.models.drone.component import parse_options
     from codesign_ocp.models.drone.validation import validate
@@ -95,7 +95,7 @@ def test_sixty_second_codesign_converges_within_fifteen_minutes_and_validates(tm
     ground = ROOT / "problems" / "tethered_drone" / "ground.yaml"
     spec = load_problem(ground)
     _, cfg, _ = parse_options(spec.config["model"]["options"])
-    assert cfg.tether_model == "catenary" and cfg.N == 300
+    assert cfg.tether_model == "quasi_static" and cfg.segments >= 10 and cfg.N == 300
     out = tmp_path / "run"
     t = time.perf_counter()
     assert main(["solve", str(ground), "--out", str(out), "--quiet"]) == 0
