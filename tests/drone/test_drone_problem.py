@@ -16,8 +16,8 @@ from codesign_ocp.models.drone.problem import (
     build_problem,
     rest_state,
 )
-from codesign_ocp.nlp import TranscribedNLP
 from codesign_ocp.models.drone.switching import Switching
+from codesign_ocp.nlp import TranscribedNLP
 from codesign_ocp.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -30,7 +30,6 @@ import numpy as np
 
 from ...problem import Problem
 from . import station, tether
-from .tether import catenary_start
 from .reference import check_reach
 from .station import DESIGN_NAMES, StationDesign
 from .switching import Switching, softplus
@@ -42,6 +41,7 @@ from .system import (
     TetheredDroneModel,
     drone_closed_loop,
 )
+from .tether import catenary_start
 
 XP_UNITS = {"xsmax": "m", "r": "m", "KINT": "1/s^2", "KPROP": "1/s", "XI": "m", "XII": "m"}
 #: state scales (magnitudes IPOPT sees as O(1))
@@ -98,14 +98,6 @@ def catenary_end(H, VA, L, w, EA):
     VB = VA + w * L
     x = H * L / EA + H / w * (ca.asinh(VB / H) - ca.asinh(VA / H))
     y = (VA * L + 0.5 * w * L**2) / EA + (ca.sqrt(H**2 + VB**2) - ca.sqrt(H**2 + VA**2)) / w
-    return x, y
-
-
-def catenary_points(H, VA, s, w, EA):
-    """Planar points at unstretched arc lengths s (a row) from the base."""
-    V = VA + w * s
-    x = H * s / EA + H / w * (ca.asinh(V / H) - ca.asinh(VA / H))
-    y = (VA * s + 0.5 * w * s**2) / EA + (ca.sqrt(H**2 + V**2) - ca.sqrt(H**2 + VA**2)) / w
     return x, y
 
 
