@@ -100,7 +100,9 @@ def main(argv=None) -> int:
             "source": f"{args.run}/summary.json (codesign solve --strategy continuation)",
             "status": summ["status"], "success": summ["success"],
             "iterations": summ["iterations"], "nlp": summ["nlp"],
-            "time_build_s": summ["time_build_s"], "time_total_s": summ["time_total_s"],
+            "time_build_s": summ["time_build_s"],
+            "time_solve_s": sum(float(st.get("time_solve_s") or 0) for st in summ["stages"]),
+            "time_total_s": summ["time_total_s"],
             "nlp_objective": summ["objective"], "design": design, "stages": summ["stages"],
             "validated": summary_entry(val),
             "relative_difference": (val["cost"] - summ["objective"]) / summ["objective"],
@@ -118,6 +120,7 @@ def main(argv=None) -> int:
         out["codesign"] = {
             "status": res.status, "success": res.success, "iterations": res.iterations,
             "nlp": nlp_counts(sol.nlp), "time_build_s": sol.nlp.time_build_s,
+            "time_solve_s": sum(float(st.get("time_solve_s") or 0) for st in res.stages),
             "time_total_s": t_total, "nlp_objective": sol.objective, "design": design,
             "stages": res.stages, "validated": summary_entry(val),
             "relative_difference": (val["cost"] - sol.objective) / sol.objective,

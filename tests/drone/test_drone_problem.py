@@ -129,6 +129,9 @@ def test_yaml_files_load(capsys):
         ("model.options.nlp.segments=-3", "nlp.segments"),
         ("model.options.validation.segments=0", "validation.segments"),
         ("model.options.nlp.tether=springy", "nlp.tether"),
+        ("model.options.tether.ground_stiffness=-1.0", "tether.ground_stiffness"),
+        ("model.options.tether.ground_damping=-1.0", "tether.ground_damping"),
+        ("model.options.tether.ground_z=5.0", "tether.ground_z"),
         ("model.options.bogus=1", "model.options.bogus"),
     ],
 )

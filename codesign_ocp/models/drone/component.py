@@ -150,7 +150,8 @@ def parse_options(options: dict | None) -> tuple[str, DroneProblemConfig, dict]:
         for old, new in (("n_segments", "segments"), ("tether_model", "tether")):
             if key == old:
                 msg, key = new + msg[len(old):], new
-        where = f"{w}.flights.codesign" if key.startswith("waypoints") else f"{w}.nlp"
+        where = (f"{w}.flights.codesign" if key.startswith("waypoints")
+                 else w if key.startswith("tether.") else f"{w}.nlp")
         raise ProblemError(f"{where}.{msg}") from None
     from .reference import check_reach
 

@@ -90,6 +90,10 @@ class DroneProblemConfig:
         if not self.sharpness > 0:
             raise ValueError(f"sharpness: must be positive, got {self.sharpness}")
         check_reach(self.scenario.reference.waypoints, self.params.base, self.params.station.L_tot)
+        gz = self.params.tether.ground_z
+        if self.tether_model != "dynamic" and gz is not None and gz != self.params.base[2]:
+            raise ValueError("tether.ground_z: the NLP's tether at rest models a ground at the "
+                             f"base's height {self.params.base[2]} only (or none), got {gz}")
 
 
 # ------------------------------------------------------------------ quasi-static tether
@@ -272,9 +276,6 @@ def model_parts(cfg: DroneProblemConfig, sharpness) -> DroneModelParts:
     if cfg.tether_model in ("quasi_static", "catenary"):
         x = ca.SX.sym("x", len(names))
         xd, xst = x[0:12], x[12:17]
-        if p.tether.ground_z is not None and p.tether.ground_z != p.base[2]:
-            raise ValueError("tether.ground_z: the quasi-static tether models a ground at the "
-                             f"base's height {p.base[2]} only, got {p.tether.ground_z}")
         qs = QuasiStaticTether(p.tether, cfg.segments if cfg.tether_model == "quasi_static"
                                else 0, cfg.catenary_newton_steps, switching=sw)
         l_free = xst[0] + xst[2]
