@@ -95,9 +95,9 @@ solver:
   ipopt: {tol: 1.0e-6, max_iter: 1000, linear_solver: spral}
 # The NLP is solved in warm-started stages (codesign_ocp/strategies/continuation.py): first the
 # problem's own design search (`design_search: hook`: single shooting over the six design
-# variables with CVODES sensitivities on this NLP model, about a minute), then the NLP from the
-# CVODES simulation at that design with the design fixed, then the full NLP with every design
-# variable free (the reported solution). From the initial design instead (trust-region steps on
+# variables with CVODES sensitivities on the continuous-catenary model, about 25 s), then the
+# NLP from the CVODES simulation of its own model at that design with the design fixed, then
+# the full NLP with every design variable free (the reported solution; about 4 minutes in all). From the initial design instead (trust-region steps on
 # the design, `design_step` > 0) the NLP creeps: 15 minutes were not enough
 # (docs/results/tethered_drone.md).
 strategy:
