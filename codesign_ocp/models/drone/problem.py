@@ -137,9 +137,9 @@ class QuasiStaticTether:
     def EA(self) -> float:
         return self.tp.effective_EA(max(self.segments, 1))
 
-    def _newton(self, name, end, z0, span, rise, L):
-        """Fixed Newton steps on end(H, V, L, switching) = (span, rise) from z0 = (H, V); the
-        sharpness is an input of the step Function (a symbol in the NLP)."""
+    def _newton(self, name, steps, end, z0, span, rise, L):
+        """`steps` Newton steps on end(H, V, L, switching) = (span, rise) from z0 = (H, V);
+        the sharpness is an input of the step Function (a symbol in the NLP)."""
         z = ca.SX.sym("z", 2)
         ps = ca.SX.sym("p", 4)  # span, rise, length, sharpness
         sw = self.switching or Switching("exact")
@@ -154,7 +154,6 @@ class QuasiStaticTether:
         size = 0.5 * (ca.fabs(z[0]) + ca.fabs(z[1]))
         dz = ca.vertcat(ca.fmin(dz[0], 0.5 * z[0]), ca.fmin(ca.fmax(dz[1], -size), size))
         step = ca.Function(name, [z, ps], [z - dz, r])
-        steps = self.catenary_steps if name == "catenary_newton" else self.chain_steps
         zk, p = z0, ca.vertcat(span, rise, L, sw.sharpness)
         for _ in range(steps):
             zk = step(zk, p)[0]
@@ -164,14 +163,15 @@ class QuasiStaticTether:
         """(H, VA) of the continuous elastic catenary, and the end residual."""
         H, VA = catenary_start(span, rise, L, self.w, self.EA,
                                ground=self.tp.ground_z is not None)
-        return self._newton("catenary_newton", self._end, ca.vertcat(H, VA), span, rise, L)
+        return self._newton("catenary_newton", self.catenary_steps, self._end,
+                            ca.vertcat(H, VA), span, rise, L)
 
     def chain(self, span, rise, L):
         """(H, V0) of the lumped chain at rest, and the end residual."""
         z, _ = self.catenary(span, rise, L)
         W = self.w * L / self.segments
-        return self._newton("chain_newton", self._chain_end, ca.vertcat(z[0], z[1] + 0.5 * W),
-                            span, rise, L)
+        return self._newton("chain_newton", self.chain_steps, self._chain_end,
+                            ca.vertcat(z[0], z[1] + 0.5 * W), span, rise, L)
 
     def _on_ground(self, VA, sw: Switching | None = None):
         """Vertical tension at the base with the ground taking any downward part, and the
@@ -440,15 +440,23 @@ def shooting_search(cfg: DroneProblemConfig, parameters: dict) -> dict:
             "guess": guess}
 
 
+def timed_closed_loop(cfg: DroneProblemConfig, sharpness) -> tuple[DroneModelParts, ca.SX,
+                                                                     ca.SX, ca.SX]:
+    """The NLP model and the co-design flight's analytic reference, for integrators over the
+    flight: (parts, time symbol t, Pref(t), [Pref(t); Vref(t)] to substitute for parts.ref)."""
+    parts = model_parts(cfg, sharpness)
+    t = ca.SX.sym("t")
+    pr, vr, _ = cfg.scenario.reference.expression(t)
+    return parts, t, pr, ca.vertcat(pr, vr)
+
+
 def _closed_loop(cfg: DroneProblemConfig, design: np.ndarray, sharpness: float,
                  x0: np.ndarray, dt: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
     """The NLP model's closed loop simulated by CVODES with the analytic reference, on a grid
     of `dt` (the guess of the NLP at a searched design)."""
-    parts = model_parts(cfg, sharpness)
+    parts, t, _, r = timed_closed_loop(cfg, sharpness)
+    ode = ca.substitute(parts.xdot, parts.ref, r)
     ref = cfg.scenario.reference
-    t = ca.SX.sym("t")
-    pr, vr, _ = ref.expression(t)
-    ode = ca.substitute(parts.xdot, parts.ref, ca.vertcat(pr, vr))
     grid = np.linspace(ref.t0, ref.tf, int(round((ref.tf - ref.t0) / dt)) + 1)
     F = ca.integrator("closed_loop", "cvodes", {"x": parts.x, "p": parts.design, "t": t,
                                                  "ode": ode}, ref.t0, list(grid[1:]),

@@ -19,7 +19,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from . import station
-from .problem import DroneProblemConfig, model_parts
+from .problem import DroneProblemConfig, timed_closed_loop
 from .station import DESIGN_NAMES
 from .system import CODESIGN_60S, Scenario, simulate
 
@@ -76,14 +76,13 @@ def summary_entry(v: dict) -> dict:
 # ------------------------------------------------------------------ sequential design
 @dataclass
 class StagedResult:
-    """Design, NLP objective and the stages of a staged NLP design."""
+    """Design, objective and the stages of a design search."""
 
     design: dict
     objective: float
     success: bool
     stages: list = field(default_factory=list)
     time_s: float = 0.0
-    solution: object = None
 
 
 # ------------------------------------------------------------------ single shooting
@@ -101,11 +100,8 @@ class ShootingObjective:
                  max_num_steps: int = 20000, sample_dt: float = 0.5) -> None:
         self.cfg = cfg
         k = float(sharpness or cfg.sharpness)
-        parts = model_parts(cfg, k)
+        parts, t, pr, r = timed_closed_loop(cfg, k)
         ref = cfg.scenario.reference
-        t = ca.SX.sym("t")
-        pr, vr, _ = ref.expression(t)
-        r = ca.vertcat(pr, vr)
         sub = lambda e: ca.substitute(e, parts.ref, r)  # noqa: E731
         p = cfg.params
         w, qp = p.weights, p.quad
