@@ -87,12 +87,6 @@ class IndexTable:
             text += f" in scenario {e['scenario']}"
         return text
 
-    def block_of(self, i: int) -> str:
-        for name, a, b in self.blocks:
-            if a <= i < b:
-                return name
-        raise IndexError(i)
-
     def block_names(self) -> list[str]:
         """Block names in order, merged when the same name repeats (e.g. design groups)."""
         seen: list[str] = []

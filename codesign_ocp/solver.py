@@ -292,11 +292,6 @@ class Solver:
         return np.nonzero(~has_free)[0]
 
 
-def solve(nlp: TranscribedNLP, options: Mapping[str, Any] | None = None, **kw: Any) -> Solution:
-    """Build a Solver with IPOPT `options` and solve once (see `Solver.solve`)."""
-    return Solver(nlp, options).solve(**kw)
-
-
 def continuation(
     solver: Solver,
     parameter: str,

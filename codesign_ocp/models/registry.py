@@ -90,8 +90,3 @@ def get(name: str) -> Component:
         listed = ", ".join(sorted(_COMPONENTS)) or "none registered"
         raise ProblemError(f"unknown model component {name!r}{hint} (known: {listed})")
     return comp
-
-
-def components() -> dict[str, Component]:
-    """All registered components by name."""
-    return dict(_COMPONENTS)
