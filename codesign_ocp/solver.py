@@ -59,6 +59,14 @@ WARM_START = {
 }
 
 DEFAULT_IPOPT = {
+    # MUMPS's default permuting scaling (MC64 matching, computed once at the analysis of the
+    # first KKT matrix) degenerates on collocation KKT matrices with zero Hessian blocks: its
+    # spread grows geometrically along the chain of intervals (smallest scaled pivot 7.7e-30
+    # at N = 100, 2.2e-162 at N = 300 on linear tangent steering, Radau-3), and the
+    # factorization delays 109 387 pivots of a 9 898 x 9 898 matrix, reallocating memory
+    # without end. Without it MUMPS scales rows and columns iteratively (its automatic choice):
+    # 2 091 delayed pivots, 11 iterations, 0.9 s; the same iterations on the other benchmarks.
+    "ipopt.mumps_permuting_scaling": 0,
     "ipopt.tol": 1e-8,
     "ipopt.max_iter": 3000,
     "ipopt.print_level": 0,

@@ -1,6 +1,7 @@
 """Optima of classic problems against published or closed-form values, for each scheme."""
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -68,3 +69,36 @@ def test_actuator_sizing_closed_form(scheme, degree):
     terms = sol.objective_terms["move"]
     # at the optimum both terms are equal: 12/b^2 = c b^2
     assert terms["energy"] == pytest.approx(terms["actuator"], rel=2e-3)
+
+
+def linear_tangent_law_final_time(a: float = 100.0) -> float:
+    """The minimum time of linear tangent steering from the optimality conditions, without any
+    transcription: the optimal angle obeys tan u = tan u0 - c t (Bryson & Ho 1975, sec. 2.7);
+    (tan u0, c, tf) solve the end conditions x2 = 45, x3 = 5, x4 = 0 (accurate integration)."""
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import fsolve
+
+    def ends(z):
+        p, c, tf = z
+        u = lambda t: math.atan(p - c * t)  # noqa: E731
+        rhs = lambda t, x: [x[1], a * math.cos(u(t)), x[3], a * math.sin(u(t))]  # noqa: E731
+        x = solve_ivp(rhs, (0.0, tf), [0.0] * 4, rtol=1e-12, atol=1e-12).y[:, -1]
+        return [x[1] - 45.0, x[2] - 5.0, x[3]]
+
+    return float(fsolve(ends, [1.0, 4.0, 0.5], xtol=1e-13)[2])
+
+
+def test_linear_tangent_steering_radau_300_solves():
+    """Radau-3 at N = 300 with a free final time hung inside MUMPS (a delayed-pivot cascade
+    from MUMPS's permuting scaling; see solver.DEFAULT_IPOPT): it solves in a few iterations,
+    to the linear tangent law's minimum time (O(h^2) away at this grid)."""
+    from codesign_ocp.io import load_problem
+
+    path = Path(__file__).resolve().parents[2] / "problems/benchmarks/linear_tangent_steering.yaml"
+    spec = load_problem(path)
+    sol = Solver(TranscribedNLP(spec.problem, **spec.transcription), spec.solver_options).solve()
+    assert sol.success, sol.status
+    assert sol.iterations <= 30
+    t_star = linear_tangent_law_final_time()
+    assert t_star == pytest.approx(0.554570879, abs=1e-9)  # Betts (2010), GPOPS-II
+    assert sol.scenarios["climb"].tf == pytest.approx(t_star, rel=1e-5)

@@ -26,6 +26,7 @@ def solve(spec):
         ("bryson_denham", 4.0),
         ("cart_pole", 58.8839),
         ("actuator_sizing", 12.0),
+        ("linear_tangent_steering", 0.55457088),
     ],
 )
 def test_solves_to_reference(name, expected):
