@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .atomic import staged_folder
-from .errors import InputError, ProblemError
+from .errors import InputError, ProblemError, Stopped, Terminated
 from .report import run_folder as rf
 
 if TYPE_CHECKING:
@@ -27,6 +27,8 @@ if TYPE_CHECKING:
     from .nlp import TranscribedNLP
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_BUG = 0, 1, 2, 3
+#: the shell's code for a process ended by SIGTERM (128 + 15)
+EXIT_TERMINATED = 143
 PROGRAM = "codesign"
 #: constraint violations below this are not listed in the terminal (summary.json has them all)
 SHOWN_VIOLATION = 1e-6
@@ -70,75 +72,68 @@ def say(args: argparse.Namespace, text: str = "") -> None:
         print(text)
 
 
-@contextmanager
-def interrupt_flag() -> Iterator[threading.Event]:
-    """Records Ctrl-C while still raising KeyboardInterrupt (CasADi stops IPOPT on it and
-    reports a status, so the flag is how the caller learns that the run was interrupted)."""
-    flag = threading.Event()
-
-    def handler(signum: int, frame: Any) -> None:
-        flag.set()
-        raise KeyboardInterrupt
-
-    try:
-        previous = signal.signal(signal.SIGINT, handler)
-    except ValueError:  # not the main thread: leave signals alone
-        yield flag
-        return
-    try:
-        yield flag
-    finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
-
-
 # ---- commands -----------------------------------------------------------------------------------
-def cmd_solve(args: argparse.Namespace) -> int:
-    from .report.progress import ProgressLine, capture_ipopt, iterates_from_stats
-    from .report.sparsity import nlp_counts
-    from .strategies import STRATEGIES, run_strategy
+def strategy_of(spec: ProblemSpec, name: str | None) -> tuple[str, dict]:
+    """The strategy to run (--strategy, else the file's) and its options: the file's options
+    belong to the file's strategy, so another one runs with its defaults."""
+    from .strategies import STRATEGIES
 
-    spec = load_spec(args.file, args.set)
-    strategy = args.strategy or spec.strategy
+    strategy = name or spec.strategy
     if strategy not in STRATEGIES:
         raise InputError(
             f"unknown strategy {strategy!r}; choose one of " + ", ".join(sorted(STRATEGIES)),
-            file=args.file,
+            file=str(spec.path),
             location="--strategy",
         )
+    return strategy, dict(spec.strategy_options) if strategy == spec.strategy else {}
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from .report.progress import ProgressLine, iterates_from_stats
+    from .report.sparsity import nlp_counts
+    from .stopping import counting_sigint
+    from .strategies.isolated import run_isolated
+
+    spec = load_spec(args.file, args.set)
+    strategy, options = strategy_of(spec, args.strategy)
     out = output_dir(spec, args.out)
     progress = None if args.quiet else ProgressLine(sys.stderr)
     with staged_folder(out, "solve") as tmp:
-        with (
-            interrupt_flag() as interrupted,
-            capture_ipopt(tmp / rf.IPOPT_LOG, progress) as iterates,
-        ):
-            if progress is not None:
-                progress.message(f"{spec.problem.name}: building the NLP and solving ({strategy})")
-            result = run_strategy(
-                strategy,
-                spec.problem,
-                spec.transcription,
-                solver_options(spec),
-                **spec.strategy_options,
-            )
-        sol = result.solution
-        counts = nlp_counts(sol.nlp)
-        summary = rf.solve_summary(
-            result, counts, interrupted.is_set(), {"file": str(spec.path), "command": args.argv}
+        if progress is not None:
+            progress.message(f"{spec.problem.name}: building the NLP and solving ({strategy})")
+        nlp = build_nlp(spec)
+        run = run_isolated(
+            strategy,
+            spec.problem,
+            spec.transcription,
+            solver_options(spec),
+            spec.time_limit_s,
+            nlp=nlp,
+            log_path=tmp / rf.IPOPT_LOG,
+            progress=progress,
+            **options,
         )
-        rf.write_json(tmp / rf.SUMMARY, summary)
-        rf.write_trajectories(tmp, rf.solution_trajectories(sol))
-        rf.write_convergence(tmp, list(iterates) or iterates_from_stats(sol.stats))
-        rf.write_config(tmp, spec.config, args.argv)
-        rf.write_plots(tmp)
+        if run.result is None:
+            raise Stopped(f"{run.stopped} before there was a result; nothing written")
+        result = run.result
+        with counting_sigint():  # Ctrl-C now: the result is written all the same
+            summary = rf.solve_summary(
+                result,
+                nlp_counts(nlp),
+                result.interrupted,
+                {"file": str(spec.path), "command": args.argv},
+            )
+            rf.write_json(tmp / rf.SUMMARY, summary)
+            rf.write_trajectories(tmp, rf.solution_trajectories(result.solution))
+            rf.write_convergence(tmp, run.iterates or iterates_from_stats(result.solution.stats))
+            rf.write_config(tmp, spec.config, args.argv)
+            rf.write_plots(tmp)
     print_solve_summary(args, summary, out)
     return EXIT_OK if summary["success"] else EXIT_FAILED
 
 
 def print_solve_summary(args: argparse.Namespace, s: dict, out: Path) -> None:
-    verdict = (
-        "" if s["success"] else (" (interrupted)" if s["interrupted"] else " (not successful)")
-    )
+    verdict = "" if s["success"] or s["interrupted"] else " (not successful)"
     say(
         args,
         f"{s['problem']}: {s['status']}{verdict} with {s['strategy']} in "
@@ -428,23 +423,51 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as e:  # --help, --version, argument errors (code 2)
         return EXIT_OK if e.code is None else e.code if isinstance(e.code, int) else EXIT_INPUT
     args.argv = argv
-    try:
-        return args.func(args)
-    except InputError as e:
-        print(one_line(str(e)), file=sys.stderr)
-    except ProblemError as e:
-        print(one_line(f"{getattr(args, 'file', PROGRAM)}: {e}"), file=sys.stderr)
-    except KeyboardInterrupt:
-        print(f"{PROGRAM}: interrupted before there was a result; nothing written", file=sys.stderr)
-        return EXIT_FAILED
-    except Exception:  # a bug: show where, and do not pass for "did not converge"
-        traceback.print_exc()
-        print(
-            f"{PROGRAM}: internal error (a bug; please report it with the traceback above)",
-            file=sys.stderr,
-        )
-        return EXIT_BUG
+    with sigterm_unwinds():
+        try:
+            return args.func(args)
+        except InputError as e:
+            print(one_line(str(e)), file=sys.stderr)
+        except ProblemError as e:
+            print(one_line(f"{getattr(args, 'file', PROGRAM)}: {e}"), file=sys.stderr)
+        except Stopped as e:
+            print(f"{PROGRAM}: {e}", file=sys.stderr)
+            return EXIT_FAILED
+        except KeyboardInterrupt:
+            print(
+                f"{PROGRAM}: interrupted before there was a result; nothing written",
+                file=sys.stderr,
+            )
+            return EXIT_FAILED
+        except Terminated:
+            print(f"{PROGRAM}: terminated (SIGTERM); nothing written", file=sys.stderr)
+            return EXIT_TERMINATED
+        except Exception:  # a bug: show where, and do not pass for "did not converge"
+            traceback.print_exc()
+            print(
+                f"{PROGRAM}: internal error (a bug; please report it with the traceback above)",
+                file=sys.stderr,
+            )
+            return EXIT_BUG
     return EXIT_INPUT
+
+
+@contextmanager
+def sigterm_unwinds() -> Iterator[None]:
+    """SIGTERM raises Terminated, so that staged folders and child processes are cleaned up
+    on the way out (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise Terminated
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -28,6 +28,9 @@ class InputError(CodesignError):
         self.file, self.location, self.line, self.message = file, location, line, message
         super().__init__(str(self))
 
+    def __reduce__(self) -> tuple:  # pickled whole (an error raised in a child process)
+        return (type(self), (self.message, self.file, self.location, self.line))
+
     def __str__(self) -> str:
         where = self.file or "<input>"
         if self.line is not None:
@@ -35,3 +38,11 @@ class InputError(CodesignError):
         if self.location:
             where += f": {self.location}"
         return f"{where}: {self.message}"
+
+
+class Stopped(CodesignError):
+    """A run was stopped (Ctrl-C, a time limit) before it had a result to keep."""
+
+
+class Terminated(BaseException):
+    """SIGTERM: unwinds like KeyboardInterrupt, so staged output folders are removed."""

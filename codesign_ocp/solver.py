@@ -7,7 +7,7 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from typing import Any
 
 import casadi as ca
@@ -16,37 +16,89 @@ import numpy as np
 from .errors import CodesignError, ProblemError
 from .nlp import TranscribedNLP
 from .solution import Solution
+from .stopping import INTERRUPTED, STOP, time_limit
 
 
 class SolveInterrupted(CodesignError):
-    """Ctrl-C stopped a solve; `solution` holds the point IPOPT had reached, marked interrupted."""
+    """A solve stopped early (Ctrl-C, a time limit): `solution` holds the point IPOPT had
+    reached, marked interrupted; `reason` says why ("interrupted", "time limit (60 s) reached")."""
 
-    def __init__(self, solution: Solution) -> None:
-        self.solution = solution
-        super().__init__("the solve was interrupted")
+    def __init__(self, solution: Solution, reason: str = INTERRUPTED) -> None:
+        self.solution, self.reason = solution, reason
+        super().__init__(f"the solve stopped: {reason}")
 
 
 @contextmanager
-def _sigint_recorded() -> Iterator[threading.Event]:
-    """Record Ctrl-C while letting it through (CasADi stops IPOPT on KeyboardInterrupt and
-    returns a status of its own, so the flag is how we learn of it)."""
-    flag = threading.Event()
+def _sigint_requests_stop() -> Iterator[None]:
+    """During a solve, Ctrl-C only records a stop request: IPOPT's iteration callback then
+    stops it at the next iteration. (An exception raised inside CasADi's printing or callbacks
+    can be lost, and IPOPT would iterate on.) Left alone off the main thread and where SIGINT
+    is ignored (a worker or child process whose parent handles it)."""
     if threading.current_thread() is not threading.main_thread():
-        yield flag
+        yield
         return
     previous = signal.getsignal(signal.SIGINT)
+    if previous is signal.SIG_IGN:
+        yield
+        return
 
     def handler(signum, frame):
-        flag.set()
-        if callable(previous):
-            previous(signum, frame)
-        raise KeyboardInterrupt
+        STOP.request(INTERRUPTED)
 
     signal.signal(signal.SIGINT, handler)
     try:
-        yield flag
+        yield
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+class _Watch(ca.Callback):
+    """IPOPT's iteration callback: stops the solve when `STOP` asks (returning 1 makes IPOPT
+    return User_Requested_Stop with its current point), hands each iterate to `STOP.sink`, and
+    calls the user's own `iteration_callback` if the options gave one."""
+
+    def __init__(self, nlp: TranscribedNLP, user: ca.Function | None = None) -> None:
+        ca.Callback.__init__(self)
+        self.nlp, self.user = nlp, user
+        self.nx, self.ng, self.n_p = nlp.w.numel(), nlp.g.numel(), nlp.P.numel()
+        self.p: np.ndarray | None = None
+        self.iteration = -1
+        self.stopped: str | None = None
+        self.construct("codesign_watch", {})
+
+    def start(self, p: np.ndarray) -> None:
+        self.p, self.iteration, self.stopped = p, -1, None
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        n = ca.nlpsol_out(i)
+        sizes = {"f": 1, "x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng}
+        sizes["lam_p"] = self.n_p
+        return ca.Sparsity.dense(sizes[n]) if n in sizes else ca.Sparsity(0, 0)
+
+    def eval(self, arg: list) -> list:
+        self.iteration += 1
+        if STOP.sink is not None:
+            STOP.sink(self.nlp, np.array(arg[0]).ravel(), self.p, self.iteration, float(arg[1]))
+        ret = 0
+        if self.user is not None:  # its inputs as it declared them (lam_p may be left out)
+            u = self.user
+            ret = int(u.call([a if u.numel_in(i) else ca.DM() for i, a in enumerate(arg)])[0])
+        reason = STOP.check()
+        if reason is not None:
+            self.stopped, ret = reason, 1
+        return [ret]
 
 
 #: IPOPT options of a warm-started solve (the point and multipliers of a previous one); a
@@ -105,6 +157,8 @@ def _name_bad_option(options: Mapping[str, Any]) -> None:
     x = ca.SX.sym("x")
     quiet = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"}
     for key, value in options.items():
+        if key == "iteration_callback":
+            continue
         try:
             ca.nlpsol("probe", "ipopt", {"x": x, "f": x**2}, {**quiet, key: value})
         except RuntimeError as e:
@@ -143,11 +197,13 @@ class Solver:
         self._solvers: dict[bool, ca.Function] = {}
         self._jac_sp: ca.Sparsity | None = None
         self.time_setup_s = 0.0
+        self.watch = _Watch(nlp, self.options.pop("iteration_callback", None))
 
     def function(self, warm: bool = False) -> ca.Function:
-        """The nlpsol object (a second one, with IPOPT's warm-start options, for warm starts)."""
+        """The nlpsol object (a second one, with IPOPT's warm-start options, for warm starts);
+        IPOPT's iteration callback is the solver's `_Watch`."""
         if warm not in self._solvers:
-            opts = dict(self.options)
+            opts = {**self.options, "iteration_callback": self.watch}
             if warm:
                 opts.update(self.warm_options)
             t = time.perf_counter()
@@ -223,26 +279,18 @@ class Solver:
         if warm_start is not None:
             args["lam_x0"], args["lam_g0"] = warm_start.lam_x, warm_start.lam_g
         solver = self.function(warm=warm_start is not None)
+        self.watch.start(pvec)
         t = time.perf_counter()
-        interrupted = False
-        with _sigint_recorded() as flag:
-            try:
-                res = solver(**args)
-            except KeyboardInterrupt:
-                res = None
-        interrupted = flag.is_set() or res is None
+        # a solve outside any strategy run owns the stop request: Ctrl-C ends it alone
+        lone = time_limit(None) if STOP.depth == 0 else nullcontext()
+        with lone, _sigint_requests_stop():
+            res = solver(**args)
         t_solve = time.perf_counter() - t
         stats = dict(solver.stats())
-        if res is None:
-            res = {
-                "x": w0,
-                "f": np.nan,
-                "g": np.full(nlp.g.numel(), np.nan),
-                "lam_x": np.zeros(w0.size),
-                "lam_g": np.zeros(nlp.g.numel()),
-            }
-            stats["return_status"] = "User_Requested_Stop"
-            stats["success"] = False
+        # a solve that converged keeps its result, whatever came after its last iteration
+        stopped = None if stats.get("success") else self.watch.stopped
+        if stopped is not None:
+            stats["return_status"], stats["success"] = stopped, False
         sol = Solution(
             nlp,
             np.array(res["x"]).ravel(),
@@ -257,10 +305,10 @@ class Solver:
             time_build_s=nlp.time_build_s + self.time_setup_s,
             time_solve_s=t_solve,
             dropped_rows=dropped,
-            interrupted=interrupted,
+            interrupted=stopped is not None,
         )
-        if interrupted:
-            raise SolveInterrupted(sol)
+        if stopped is not None:
+            raise SolveInterrupted(sol, stopped)
         return sol
 
     def nlp_function(self, w: np.ndarray, p: np.ndarray) -> float:

@@ -51,6 +51,7 @@ class ProblemSpec:
     strategy: str
     strategy_options: dict
     output_dir: str | None
+    time_limit_s: float | None = None  # wall-clock limit of a solve command [s]
 
     @property
     def name(self) -> str:
@@ -302,6 +303,7 @@ def load_problem(path: str | Path, overrides: Sequence[str] = ()) -> ProblemSpec
         strategy=pf.strategy.name,
         strategy_options=dict(pf.strategy.options),
         output_dir=pf.output.dir,
+        time_limit_s=pf.solver.time_limit_s,
     )
 
 

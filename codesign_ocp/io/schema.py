@@ -318,6 +318,8 @@ class SolverSpec(_Model):
     #: IPOPT options of warm-started solves only (continuation, design steps), over the
     #: defaults of codesign_ocp.solver.WARM_START
     warm_start: dict[str, OptionValue] = Field(default_factory=dict)
+    #: wall-clock limit of a whole solve command (every stage of its strategy) [s]
+    time_limit_s: PositiveNumber | None = None
 
     @model_validator(mode="after")
     def _defaults(self) -> SolverSpec:

@@ -53,18 +53,6 @@ def parse_iteration(line: str, solve: int = 1) -> Iterate | None:
     return Iterate(solve, int(m.group(1)), obj, pr, du, m.group(2) == "r")
 
 
-def parse_log(text: str) -> list[Iterate]:
-    """All iterates of an IPOPT log (several solves are numbered by their start lines)."""
-    solve, out = 0, []
-    for line in text.splitlines():
-        if line.startswith(_START):
-            solve += 1
-        it = parse_iteration(line, max(solve, 1))
-        if it is not None:
-            out.append(it)
-    return out
-
-
 def iterates_from_stats(stats: dict) -> list[Iterate]:
     """Iterates from CasADi's `solver.stats()["iterations"]` (the last solve only)."""
     its = stats.get("iterations") or {}
@@ -171,25 +159,43 @@ class _Follower(threading.Thread):
 
 
 @contextmanager
-def capture_ipopt(
-    log_path: str | Path, progress: ProgressLine | None = None
-) -> Iterator[list[Iterate]]:
-    """Send everything printed to `sys.stdout` (IPOPT's output) to `log_path` for the duration.
-
-    Yields the list of iterates, filled while IPOPT runs and complete after the block.
-    """
-    log_path = Path(log_path)
-    log = open(log_path, "w", encoding="utf-8", buffering=1)  # noqa: SIM115 (closed below)
-    follower = _Follower(log_path, progress)
-    follower.start()
+def stdout_to(log_path: str | Path) -> Iterator[None]:
+    """Send everything printed to `sys.stdout` (IPOPT's output) to the end of `log_path`, line
+    by line, for the duration (a solve in a child process writes the parent's log this way)."""
+    log = open(log_path, "a", encoding="utf-8", buffering=1)  # noqa: SIM115 (closed below)
     saved = sys.stdout
     sys.stdout = log
     try:
-        yield follower.iterates
+        yield
     finally:
         sys.stdout = saved
         log.close()
+
+
+@contextmanager
+def follow_log(
+    log_path: str | Path, progress: ProgressLine | None = None
+) -> Iterator[list[Iterate]]:
+    """Parse the iterates written to `log_path` while the block runs (shown on `progress`).
+
+    Yields the list of iterates, filled as IPOPT runs and complete after the block."""
+    follower = _Follower(Path(log_path), progress)
+    follower.start()
+    try:
+        yield follower.iterates
+    finally:
         follower.stop.set()
         follower.join()
         if progress is not None:
             progress.close()
+
+
+@contextmanager
+def capture_ipopt(
+    log_path: str | Path, progress: ProgressLine | None = None
+) -> Iterator[list[Iterate]]:
+    """IPOPT's output of the block's solves to a new `log_path`, its iterates parsed as they come
+    (`stdout_to` and `follow_log` together, in this process)."""
+    Path(log_path).write_text("", encoding="utf-8")
+    with follow_log(log_path, progress) as iterates, stdout_to(log_path):
+        yield iterates

@@ -18,7 +18,8 @@ class StrategyResult:
     """The outcome of a strategy: final design, its cost on the full problem, status, timing.
 
     `solution` is the full problem's Solution at the final design (what result files and plots
-    show); `stages` lists each sub-solve (name, status, objective, iterations, time).
+    show); `stages` lists each sub-solve (name, status, objective, iterations, time);
+    `interrupted`: stopped early (Ctrl-C, a time limit), `solution` being the point reached.
     """
 
     strategy: str
@@ -28,6 +29,7 @@ class StrategyResult:
     iterations: int
     time_s: float
     stages: list[dict] = field(default_factory=list)
+    interrupted: bool = False
 
     @property
     def objective(self) -> float:
@@ -47,6 +49,7 @@ class StrategyResult:
                 "iterations": self.iterations,
                 "time_s": self.time_s,
                 "stages": self.stages,
+                "interrupted": self.interrupted,
             }
         )
         return d
@@ -86,9 +89,15 @@ def run_strategy(
     problem: Problem,
     transcription: Mapping[str, Any] | None = None,
     solver_options: Mapping[str, Any] | None = None,
+    time_limit_s: float | None = None,
     **options: Any,
 ) -> StrategyResult:
     """Run the strategy `name` on `problem` (transcription: scheme, degree; IPOPT options).
+
+    `time_limit_s`: wall-clock limit of the whole strategy; when it passes, the running IPOPT
+    solve stops at its next iteration and the result is the point reached, marked so (as after
+    Ctrl-C). A solve stuck inside one factorization is only ended by running the strategy in a
+    child process (`strategies.isolated.run_isolated`).
 
     BLAS runs on one thread: the strategies' dense products are small (condensed QPs, MPC
     windows), and OpenBLAS's threads waiting for a busy core made them up to 100x slower.
@@ -99,24 +108,22 @@ def run_strategy(
     from threadpoolctl import threadpool_limits
 
     from ..solver import SolveInterrupted
+    from ..stopping import time_limit
 
     t = time.perf_counter()
     try:
-        with threadpool_limits(limits=1, user_api="blas"):
+        with threadpool_limits(limits=1, user_api="blas"), time_limit(time_limit_s):
             res = fn(problem, dict(transcription or {}), dict(solver_options or {}), **options)
-    except SolveInterrupted as stop:  # Ctrl-C: keep what the interrupted solve had reached
-        sol = stop.solution
-        res = StrategyResult(
-            name,
-            sol,
-            False,
-            f"interrupted ({sol.status})",
-            sol.iterations,
-            0.0,
-            [stage_summary("interrupted", sol)],
-        )
+    except SolveInterrupted as stop:  # keep what the stopped solve had reached
+        res = interrupted_result(name, stop.solution, stop.reason)
     res.time_s = time.perf_counter() - t
     return res
+
+
+def interrupted_result(name: str, sol: Solution, reason: str) -> StrategyResult:
+    """The result of a strategy stopped early: the point reached, its reason as the status."""
+    stage = {**stage_summary("stopped", sol), "status": reason}
+    return StrategyResult(name, sol, False, reason, sol.iterations, 0.0, [stage], True)
 
 
 class CoDesignSetup:

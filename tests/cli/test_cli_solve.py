@@ -4,15 +4,11 @@ bad input, interrupts, atomic output, progress and --quiet."""
 from __future__ import annotations
 
 import re
-import signal
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 from cli_helpers import (
     ACTUATOR,
-    CART_POLE,
     PROBLEMS,
     grid,
     one_error_line,
@@ -299,63 +295,7 @@ def test_output_folder_from_the_file_name_and_out(workdir):
     assert sorted(p.name for p in (workdir / "elsewhere").iterdir()) == ["act"]
 
 
-# ---- Ctrl-C, and bugs -----------------------------------------------------------------------
-def test_ctrl_c_in_ipopt_writes_the_point_reached_marked(workdir):
-    """Ctrl-C (SIGINT to the process) while IPOPT iterates: exit 1, results marked interrupted."""
-    # tol 1e-30 is never met: without the interrupt IPOPT runs until max_cpu_time
-    cmd = [
-        sys.executable,
-        "-m",
-        "codesign_ocp.cli",
-        "solve",
-        CART_POLE,
-        *grid(100),
-        *(
-            a
-            for o in (
-                "tol=1e-30",
-                "acceptable_tol=1e-30",
-                "acceptable_iter=1000000",
-                "max_iter=1000000",
-                "max_cpu_time=60",
-            )
-            for a in ("--set", f"solver.ipopt.{o}")
-        ),
-    ]
-    with subprocess.Popen(
-        cmd, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    ) as proc:
-        try:
-            for line in proc.stderr:  # the progress line shows IPOPT's first iterate
-                if line.startswith("iter"):
-                    proc.send_signal(signal.SIGINT)
-                    break
-            out, err = proc.communicate(timeout=60)
-        finally:
-            proc.kill()
-    assert proc.returncode == 1, err
-    run = workdir / "runs" / "cart_pole"
-    s = summary(run)
-    assert s["interrupted"] is True and s["success"] is False
-    assert s["status"].startswith("interrupted")
-    assert (run / "convergence.csv").read_text().count("\n") >= 2  # a header and iterate 0
-    assert s["time_solve_s"] < 30  # stopped by the interrupt, not by max_cpu_time
-    assert (run / "trajectories.npz").is_file() and (run / "ipopt.log").is_file()
-    assert "(interrupted)" in out
-    assert temp_leftovers(workdir) == []
-
-
-def test_ctrl_c_before_a_result_writes_nothing(workdir, monkeypatch, capsys):
-    def interrupted(*args, **kw):
-        signal.raise_signal(signal.SIGINT)
-
-    monkeypatch.setitem(STRATEGIES, "interrupted", interrupted)
-    assert main(["solve", ACTUATOR, *grid(10), "--strategy", "interrupted", "--quiet"]) == 1
-    assert not (workdir / "runs").exists() and temp_leftovers(workdir) == []
-    assert "interrupted before there was a result" in one_error_line(capsys.readouterr().err)
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
-
-
+# ---- bugs (Ctrl-C, SIGTERM and time limits: test_cli_interrupts.py) ----------------------
 def test_a_bug_shows_its_traceback_and_exits_3(workdir, monkeypatch, capsys):
     def broken(*args, **kw):
         raise ZeroDivisionError("oops")

@@ -1,0 +1,249 @@
+"""A strategy run in a child process, so that Ctrl-C and a time limit always end it.
+
+IPOPT only looks at a stop request between iterations; one factorization (or a CasADi call)
+can take minutes. `run_isolated` forks a child that runs the strategy and sends back its
+result; the parent keeps SIGINT to itself. On Ctrl-C or at the time limit the parent asks the
+child to stop (shared memory, seen by every Solver's iteration callback: the child's strategy
+then returns the point reached, as in-process); a child that has not answered `grace_s`
+seconds later is killed, and the result is built from the last IPOPT iterate of the full
+problem, which the child copies into shared memory at every iteration. The parent's own NLP
+(the same problem and transcription) turns what comes back into a `StrategyResult`.
+
+Used by `codesign solve`; any caller that wants a bounded, interruptible strategy run (a study
+engine, say) can call it the same way.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing as mp
+import signal
+import time
+import traceback
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import AbstractContextManager, contextmanager, nullcontext
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import CodesignError
+from ..nlp import TranscribedNLP
+from ..problem import Problem
+from ..solution import Solution
+from ..stopping import INTERRUPTED, STOP, counting_sigint, time_limit_reason
+from .base import StrategyResult, interrupted_result, run_strategy
+
+#: seconds a child may take to answer a stop request before it is killed
+GRACE_S = 1.5
+_POLL_S = 0.05
+
+
+class ChildFailed(CodesignError):
+    """The child process died without a result (killed from outside, out of memory, a crash)."""
+
+
+@dataclass
+class IsolatedRun:
+    """What a child run gave: the result (None if it was stopped before any IPOPT iterate),
+    IPOPT's iterates as the log shows them, whether the child had to be killed, and why the
+    run was stopped (None: it ran to its end)."""
+
+    result: StrategyResult | None
+    iterates: list = field(default_factory=list)
+    killed: bool = False
+    stopped: str | None = None
+
+
+def result_payload(res: StrategyResult) -> dict:
+    """A StrategyResult as plain picklable data (its Solution as `Solution.payload`)."""
+    fields = {f.name: getattr(res, f.name) for f in dataclasses.fields(res) if f.name != "solution"}
+    return {"cls": type(res), "fields": fields, "solution": res.solution.payload()}
+
+
+def result_from_payload(nlp: TranscribedNLP, payload: Mapping[str, Any]) -> StrategyResult:
+    """The StrategyResult of `result_payload`, its Solution rebuilt on `nlp`."""
+    sol = Solution.from_payload(nlp, payload["solution"])
+    return payload["cls"](solution=sol, **payload["fields"])
+
+
+class IterateBuffer:
+    """The last IPOPT iterate of one NLP (scaled point, parameters, iteration, objective) in
+    shared memory, written by the child at every iteration, read by the parent. Two slots, the
+    valid one named last, so a child killed while writing leaves the previous iterate whole."""
+
+    def __init__(self, ctx: Any, nlp: TranscribedNLP) -> None:
+        self.nw, self.np_, self.ng = nlp.w.numel(), nlp.P.numel(), nlp.g.numel()
+        self.width = 2 + self.nw + self.np_
+        self.data = ctx.RawArray("d", 2 * self.width)
+        self.valid = ctx.RawValue("i", -1)
+
+    def write(self, nlp: TranscribedNLP, w: np.ndarray, p: np.ndarray | None, it: int, f: float):
+        if (nlp.w.numel(), nlp.P.numel(), nlp.g.numel()) != (self.nw, self.np_, self.ng):
+            return  # another NLP (an MPC window, say): not a point of the full problem
+        slot = 1 - self.valid.value if self.valid.value >= 0 else 0
+        a = np.frombuffer(self.data, dtype=float)[slot * self.width : (slot + 1) * self.width]
+        a[0], a[1] = it, f
+        a[2 : 2 + self.nw] = w
+        a[2 + self.nw :] = np.nan if p is None else p
+        self.valid.value = slot
+
+    def read(self) -> tuple[int, np.ndarray, np.ndarray] | None:
+        slot = self.valid.value
+        if slot < 0:
+            return None
+        a = np.frombuffer(self.data, dtype=float)[slot * self.width : (slot + 1) * self.width]
+        return int(a[0]), a[2 : 2 + self.nw].copy(), a[2 + self.nw :].copy()
+
+
+def _child(
+    send: Any, stop: Any, buffer: IterateBuffer, limit_s: float | None, job: Callable[[], Any]
+) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    STOP.shared, STOP.sink, STOP.limit_s = stop, buffer.write, limit_s
+    try:
+        out: tuple = ("ok", job())
+    except BaseException as e:  # noqa: BLE001 (everything goes back to the parent)
+        out = ("error", e, traceback.format_exc())
+    try:
+        send.send(out)
+    except Exception:  # an exception that does not pickle: its text, as a bug
+        send.send(("error", None, out[-1] if out[0] == "error" else traceback.format_exc()))
+    send.close()
+
+
+def run_in_child(
+    job: Callable[[], Any],
+    nlp: TranscribedNLP,
+    time_limit_s: float | None = None,
+    grace_s: float = GRACE_S,
+    meanwhile: Callable[[], AbstractContextManager] | None = None,
+) -> tuple[tuple | None, tuple | None, str | None]:
+    """Run `job()` in a forked child; returns (the child's message or None if it was killed,
+    the last iterate of `nlp`'s size or None, the stop reason or None). `meanwhile()`: a
+    context the parent holds while the child runs (entered after the fork, so that no thread
+    of the parent is forked).
+
+    The message is ("ok", value) or ("error", exception or None, traceback text)."""
+    ctx = mp.get_context("fork")
+    stop = ctx.RawValue("i", 0)
+    buffer = IterateBuffer(ctx, nlp)
+    recv, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_child, args=(send, stop, buffer, time_limit_s, job), daemon=True)
+    deadline = None if time_limit_s is None else time.monotonic() + float(time_limit_s)
+    reason, asked_at, message = None, None, None
+    with counting_sigint() as sigint:
+        proc.start()
+        send.close()
+        try:
+            with (meanwhile or nullcontext)():
+                while True:
+                    if recv.poll(_POLL_S):
+                        try:
+                            message = recv.recv()
+                        except EOFError:  # the child died without sending
+                            message = None
+                        break
+                    now = time.monotonic()
+                    if reason is None and sigint.count:
+                        reason, stop.value, asked_at = INTERRUPTED, 1, now
+                    elif reason is None and deadline is not None and now >= deadline:
+                        reason, stop.value, asked_at = time_limit_reason(time_limit_s), 2, now
+                    if not proc.is_alive() and not recv.poll(0):
+                        break
+                    if asked_at is not None and now - asked_at > grace_s:
+                        break  # stuck (inside a factorization, say): killed below
+                if message is not None:
+                    proc.join(timeout=5.0)  # it exits by itself after sending
+                if proc.is_alive():
+                    proc.kill()
+                proc.join()
+        finally:
+            if proc.is_alive():  # an exception here (SIGTERM): the child goes too
+                proc.kill()
+                proc.join()
+            recv.close()
+    return message, buffer.read(), reason
+
+
+def run_isolated(
+    name: str,
+    problem: Problem,
+    transcription: Mapping[str, Any] | None = None,
+    solver_options: Mapping[str, Any] | None = None,
+    time_limit_s: float | None = None,
+    *,
+    nlp: TranscribedNLP | None = None,
+    log_path: str | Path | None = None,
+    progress: Any = None,
+    grace_s: float = GRACE_S,
+    **options: Any,
+) -> IsolatedRun:
+    """`run_strategy(name, problem, ...)` in a child process (see the module text).
+
+    `nlp`: the parent's TranscribedNLP of the problem (built if not given); `log_path`: the
+    child writes IPOPT's output there, the parent parses its iterates as they come
+    (`report.progress`), shown on `progress`. Exceptions of the child (bad input, a bug) are
+    raised here; a child that died without a result raises ChildFailed."""
+    from ..report.progress import follow_log, stdout_to
+
+    transcription = dict(transcription or {})
+    nlp = nlp or TranscribedNLP(problem, **transcription)
+    t0 = time.perf_counter()
+
+    def job() -> dict:
+        with stdout_to(log_path) if log_path is not None else nullcontext():
+            res = run_strategy(
+                name, problem, transcription, solver_options, time_limit_s, **options
+            )
+        return result_payload(res)
+
+    iterates: list = []
+
+    @contextmanager
+    def following() -> Iterator[None]:
+        with follow_log(log_path, progress) as its:
+            yield
+        iterates.extend(its)
+
+    if log_path is not None:
+        Path(log_path).write_text("", encoding="utf-8")
+    message, last, reason = run_in_child(
+        job, nlp, time_limit_s, grace_s, following if log_path is not None else None
+    )
+    if message is not None and message[0] == "ok":
+        res = result_from_payload(nlp, message[1])
+        return IsolatedRun(res, iterates, False, reason if res.interrupted else None)
+    if message is not None:
+        _, error, text = message
+        if isinstance(error, BaseException) and not isinstance(error, KeyboardInterrupt):
+            if hasattr(error, "add_note"):  # Python >= 3.11: the child's traceback with it
+                error.add_note("in the strategy's process:\n" + text)
+            raise error
+        raise ChildFailed(f"the strategy failed in its process:\n{text}")
+    if reason is None:
+        raise ChildFailed("the strategy's process died without a result")
+    if last is None:
+        return IsolatedRun(None, iterates, True, reason)
+    it, w, p = last
+    sol = Solution(
+        nlp,
+        w,
+        {"return_status": reason, "success": False, "iter_count": it},
+        p if np.all(np.isfinite(p)) else nlp.parameter_vector(),
+        nlp.lbw,
+        nlp.ubw,
+        nlp.lbg,
+        nlp.ubg,
+        lam_x=np.zeros(w.size),
+        lam_g=np.zeros(nlp.g.numel()),
+        time_build_s=nlp.time_build_s,
+        time_solve_s=time.perf_counter() - t0,
+        interrupted=True,
+    )
+    res = interrupted_result(name, sol, reason)
+    res.stages[0]["stage"] = "stopped (the solve did not answer; its last iterate)"
+    res.time_s = time.perf_counter() - t0
+    return IsolatedRun(res, iterates, True, reason)
