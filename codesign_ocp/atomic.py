@@ -3,16 +3,21 @@
 A file is written to a temporary name in its own folder, flushed to disk and renamed over the
 target (`os.replace`). An output folder is built in a temporary sibling folder and renamed into
 place when complete; an earlier output folder of this tool at the same place is replaced, any
-other existing folder is refused (so `--out .` cannot wipe a working directory).
+other existing folder is refused (so `--out .` cannot wipe a working directory). While a command
+builds it, the folder is locked (`.<name>.lock` beside it, an advisory `flock` released when the
+process ends): a second command writing to the same place stops at once with exit 2 instead of
+replacing the first one's results.
 """
 
 from __future__ import annotations
 
+import errno
+import fcntl
 import os
 import secrets
 import shutil
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import IO
 
@@ -21,10 +26,23 @@ from .errors import InputError
 #: the file that marks a folder as an output folder of codesign (safe to replace)
 MARKER = ".codesign-output"
 TEMP_TAG = ".tmp-"
+LOCK_SUFFIX = ".lock"
+#: the longest file name most file systems take (bytes)
+NAME_MAX = 255
+#: room left in a name for the temporary and lock decorations
+_DECORATION = len(f"..{TEMP_TAG}") + 8
+
+
+def _stem(target: Path) -> str:
+    """The target's name, cut so that a decorated sibling name stays within NAME_MAX."""
+    name = target.name
+    while len(os.fsencode(name)) > NAME_MAX - _DECORATION:
+        name = name[:-1]
+    return name
 
 
 def _temp_name(target: Path) -> Path:
-    return target.with_name(f".{target.name}{TEMP_TAG}{secrets.token_hex(4)}")
+    return target.with_name(f".{_stem(target)}{TEMP_TAG}{secrets.token_hex(4)}")
 
 
 @contextmanager
@@ -61,8 +79,21 @@ def write_bytes(path: str | Path, data: bytes) -> None:
 
 
 def check_replaceable(target: str | Path) -> None:
-    """Raise InputError unless `target` is absent, an empty folder or an output folder of ours."""
+    """Raise InputError unless `target` is absent, an empty folder or an output folder of ours,
+    with a name the file system takes and no file in place of a parent folder."""
     target = Path(target)
+    n = len(os.fsencode(target.name))
+    if n > NAME_MAX:
+        raise InputError(
+            f"the folder name is {n} bytes long, more than the {NAME_MAX} a file system takes "
+            "(choose a shorter --out, output.dir or problem name)",
+            file=_shown(target),
+        )
+    for parent in target.absolute().parents:
+        if parent.exists() and not parent.is_dir():
+            raise InputError(
+                f"{parent} is a file, not a folder; choose another --out", file=str(target)
+            )
     if not target.exists() and not target.is_symlink():
         return
     if not target.is_dir() or target.is_symlink():
@@ -75,29 +106,95 @@ def check_replaceable(target: str | Path) -> None:
         )
 
 
+def _shown(target: Path) -> str:
+    text = str(target)
+    return text if len(text) <= 120 else text[:60] + "..." + text[-40:]
+
+
+def _cannot(target: Path, e: OSError) -> InputError:
+    why = e.strerror or type(e).__name__
+    if e.errno == errno.ENAMETOOLONG:
+        why = "the path is too long"
+    return InputError(f"cannot create the output folder here: {why}", file=_shown(target))
+
+
+@contextmanager
+def folder_lock(target: Path) -> Iterator[None]:
+    """Hold `.<name>.lock` beside `target` (InputError naming the holder's pid if another
+    process holds it). The lock file is removed when released."""
+    path = target.with_name(f".{_stem(target)}{LOCK_SUFFIX}")
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+            os.close(fd)
+            raise InputError(
+                f"in use by pid {holder} (another codesign command is writing there); "
+                "wait for it to end or choose another --out",
+                file=_shown(target),
+            ) from None
+        try:  # its last holder may have removed the file between our open and flock
+            same = os.fstat(fd).st_ino == os.stat(path).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield
+    finally:
+        try:
+            os.unlink(path)
+        finally:
+            os.close(fd)
+
+
 @contextmanager
 def staged_folder(target: str | Path, command: str) -> Iterator[Path]:
     """Yield a temporary sibling folder to fill; on a clean exit it becomes `target`.
 
-    On an exception (or Ctrl-C) the temporary folder is removed and `target` is untouched.
+    The target is locked meanwhile. On an exception (or Ctrl-C) the temporary folder is
+    removed and `target` is untouched. A target that cannot be made (no permission, a file in
+    the way, a read-only or special file system, a name too long) is an InputError, raised
+    before the caller's work starts.
     """
     target = Path(target)
     check_replaceable(target)
     made = [p for p in target.absolute().parents if not p.exists()]  # innermost first
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _temp_name(target)
-    os.mkdir(tmp)
-    try:
-        (tmp / MARKER).write_text(f"{command}\n", encoding="utf-8")
-        yield tmp
-        _swap_into_place(tmp, target)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+
+    def remove_made() -> None:
         for p in made:  # parents made for the target go too, if they are still empty
             try:
                 p.rmdir()
             except OSError:
                 break
+
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        remove_made()
+        raise _cannot(target, e) from None
+    try:
+        with ExitStack() as held:
+            try:
+                held.enter_context(folder_lock(target))
+                tmp = _temp_name(target)
+                os.mkdir(tmp)
+            except OSError as e:  # no permission, a special file system, ...
+                raise _cannot(target, e) from None
+            try:
+                (tmp / MARKER).write_text(f"{command}\n", encoding="utf-8")
+                yield tmp
+                _swap_into_place(tmp, target)
+            except BaseException:
+                shutil.rmtree(tmp, ignore_errors=True)
+                raise
+    except BaseException:
+        remove_made()  # after the lock file is gone
         raise
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .atomic import staged_folder
-from .errors import InputError, ProblemError, Stopped, Terminated
+from .errors import InputError, ProblemError, RunFailed, Stopped, Terminated
 from .report import run_folder as rf
 
 if TYPE_CHECKING:
@@ -36,10 +36,20 @@ SHOWN_VIOLATION = 1e-6
 
 # ---- shared steps --------------------------------------------------------------------------
 def load_spec(path: str, overrides: Sequence[str] = ()) -> ProblemSpec:
-    """The problem file with its `--set` overrides (raises InputError)."""
+    """The problem file with its `--set` overrides (raises InputError), refused if its NLP
+    would not fit in this machine's memory (an estimate, before anything is built) or if it
+    asks for a linear solver this IPOPT build lacks."""
     from .io.loader import load_problem
+    from .resources import check_memory
+    from .solver import check_linear_solver
 
-    return load_problem(path, list(overrides))
+    spec = load_problem(path, list(overrides))
+    check_memory(spec.problem, spec.transcription, file=path)
+    try:
+        check_linear_solver(spec.solver_options)
+    except ProblemError as e:
+        raise InputError(str(e), file=path) from None
+    return spec
 
 
 def output_dir(spec: ProblemSpec, out: str | None, suffix: str = "") -> Path:
@@ -114,7 +124,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             **options,
         )
         if run.result is None:
-            raise Stopped(f"{run.stopped} before there was a result; nothing written")
+            raise Stopped(f"{PROGRAM}: {run.stopped} before there was a result; nothing written")
         result = run.result
         with counting_sigint():  # Ctrl-C now: the result is written all the same
             summary = rf.solve_summary(
@@ -199,8 +209,8 @@ def cmd_sparsity(args: argparse.Namespace) -> int:
 
     spec = load_spec(args.file, args.set)
     out = output_dir(spec, args.out, "-sparsity")
-    report = SparsityReport.from_nlp(build_nlp(spec))
     with staged_folder(out, "sparsity") as tmp:
+        report = SparsityReport.from_nlp(build_nlp(spec))
         d = rf.write_sparsity(tmp, report)
         rf.write_config(tmp, spec.config, args.argv)
     j, h, st = d["jacobian"], d["hessian"], d["structure"]
@@ -225,27 +235,26 @@ def cmd_sparsity(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from .simulation import simulate
+    from .simulation import simulate, violations
 
     spec = load_spec(args.file, args.set)
     p = spec.problem
     out = output_dir(spec, args.out, "-simulation")
-    sims = []
-    for sc in p.scenarios:
-        controls = {c.name: sc.guess[c.name] for c in p.controls if c.name in sc.guess}
-        try:
-            sims.append(simulate(p, sc, controls=controls))
-        except RuntimeError as e:  # the integrator gave up (stiff, blow-up): not a bug here
-            print(
-                f"{args.file}: scenario {sc.name}: the simulation failed: {one_line(e)[:300]}",
-                file=sys.stderr,
-            )
-            return EXIT_FAILED
     with staged_folder(out, "simulate") as tmp:
-        rf.write_json(
-            tmp / rf.SUMMARY,
-            rf.simulation_summary(p, sims, {"file": str(spec.path), "command": args.argv}),
-        )
+        sims, faults = [], {}
+        for sc in p.scenarios:
+            controls = {c.name: sc.guess[c.name] for c in p.controls if c.name in sc.guess}
+            try:
+                sims.append(simulate(p, sc, controls=controls))
+            except RuntimeError as e:  # the integrator gave up (stiff, blow-up): not a bug here
+                raise RunFailed(
+                    f"{args.file}: scenario {sc.name}: the simulation failed: {one_line(e)[:300]}"
+                ) from None
+            faults[sc.name] = violations(p, sims[-1])
+        summary = rf.simulation_summary(p, sims, {"file": str(spec.path), "command": args.argv})
+        summary["violations"] = faults
+        summary["feasible"] = not any(faults.values())
+        rf.write_json(tmp / rf.SUMMARY, summary)
         rf.write_trajectories(tmp, rf.simulation_trajectories(sims))
         rf.write_config(tmp, spec.config, args.argv)
         rf.write_plots(tmp)
@@ -254,6 +263,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             f"{p.name}: scenario {s.scenario}: cost {s.objective:.8g} over "
             f"[{s.t[0]:g}, {s.t[-1]:g}] s"
         )
+        worst = faults[s.scenario]
+        if worst:
+            print(f"  the trajectory violates {len(worst)} bounds or constraints; the largest:")
+        for f in worst[:5]:
+            at = "" if f["time"] is None else f" at t = {f['time']:.6g} s"
+            print(f"    {f['violation']:.3e}  {f['name']}{at}")
     print(f"  results  {out}")
     return EXIT_OK
 
@@ -430,8 +445,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(one_line(str(e)), file=sys.stderr)
         except ProblemError as e:
             print(one_line(f"{getattr(args, 'file', PROGRAM)}: {e}"), file=sys.stderr)
-        except Stopped as e:
-            print(f"{PROGRAM}: {e}", file=sys.stderr)
+        except RunFailed as e:
+            print(one_line(str(e)), file=sys.stderr)
             return EXIT_FAILED
         except KeyboardInterrupt:
             print(

@@ -40,7 +40,11 @@ class InputError(CodesignError):
         return f"{where}: {self.message}"
 
 
-class Stopped(CodesignError):
+class RunFailed(CodesignError):
+    """A command failed without a result to write (exit 1; the message is one line)."""
+
+
+class Stopped(RunFailed):
     """A run was stopped (Ctrl-C, a time limit) before it had a result to keep."""
 
 

@@ -215,3 +215,76 @@ def simulate(
         float(sum(terms.values())),
         dvals,
     )
+
+
+def violations(
+    problem: Problem,
+    sim: Simulation,
+    parameters: Mapping[str, float] | None = None,
+    tol: float = 1e-6,
+) -> list[dict]:
+    """What a simulated trajectory violates, worst first: state and input bounds, the
+    scenario's final values, path constraints (at the simulation's times), boundary and design
+    constraints. Each entry: name, violation (in the constraint's units), time (or None)."""
+    sc = _scenario(problem, sim.scenario)
+    out: list[dict] = []
+
+    def add(name: str, excess: np.ndarray, times: np.ndarray | None) -> None:
+        excess = np.where(np.isnan(excess), np.inf, np.asarray(excess, float))
+        k = int(np.argmax(excess))
+        if excess[k] > tol:
+            t = None if times is None else float(times[k])
+            out.append({"name": name, "violation": float(excess[k]), "time": t})
+
+    for v in [*problem.states, *problem.controls]:
+        vals = sim.states[v.name] if v.kind == "state" else sim.controls[v.name]
+        lo, hi = sc.bounds.get(v.name, (v.lb, v.ub))
+        add(f"{v.kind} {v.name} below its lower bound {lo:g}", lo - vals, sim.t)
+        add(f"{v.kind} {v.name} above its upper bound {hi:g}", vals - hi, sim.t)
+    for n, target in sc.final.items():
+        end = float(sim.states[n][-1])
+        add(
+            f"final value of state {n} ({end:.6g}, not {target:g})",
+            np.array([abs(end - target)]),
+            sim.t[-1:],
+        )
+
+    dvals = np.array([sim.design.get(v.name, v.init) for v in problem.designs], float)
+    pvals = {v.name: v.init for v in problem.parameters}
+    pvals.update(sc.parameters)
+    pvals.update(parameters or {})
+    pnum = np.array([pvals[v.name] for v in problem.parameters], float)
+    pfull = np.concatenate([pnum, np.array(problem.derived_function()(dvals, pnum)).ravel()])
+    X = np.vstack([sim.states[v.name] for v in problem.states])
+    U = (
+        np.vstack([sim.controls[c.name] for c in problem.controls])
+        if problem.controls
+        else np.zeros((0, sim.t.size))
+    )
+    W = (
+        np.vstack([evaluate_source(sc.data[v.name], sim.t, "data") for v in problem.data_inputs])
+        if problem.data_inputs
+        else np.zeros((0, sim.t.size))
+    )
+    x, u, d = problem.syms("state"), problem.syms("control"), problem.syms("design")
+    p, w = problem.parameter_syms(), problem.syms("data")
+    x0s, xfs = problem.boundary_syms()
+    for c in problem.constraints:
+        if not c.applies(sc.name):
+            continue
+        if c.kind == "path":
+            f = ca.Function("g", [x, u, d, p, w, problem.t], [c.expr]).map(sim.t.size)
+            g = np.array(f(X, U, dvals, pfull, W, sim.t.reshape(1, -1))).reshape(c.size, -1)
+            times = sim.t
+        elif c.kind == "boundary":
+            f = ca.Function("g", [x0s, xfs, d, p, problem.final_time], [c.expr])
+            g = np.array(f(X[:, 0], X[:, -1], dvals, pfull, sim.t[-1])).reshape(c.size, 1)
+            times = None
+        else:
+            g = np.array(ca.Function("g", [d, p], [c.expr])(dvals, pfull)).reshape(c.size, 1)
+            times = None
+        for k in range(c.size):
+            label = c.name if c.size == 1 else f"{c.name}[{k}]"
+            add(f"{c.kind} constraint {label} below {c.lb[k]:g}", c.lb[k] - g[k], times)
+            add(f"{c.kind} constraint {label} above {c.ub[k]:g}", g[k] - c.ub[k], times)
+    return sorted(out, key=lambda e: -e["violation"])

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
+import os
 import signal
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager, nullcontext
+from contextlib import contextmanager, nullcontext, redirect_stdout
 from typing import Any
 
 import casadi as ca
@@ -177,6 +178,54 @@ def _name_bad_option(options: Mapping[str, Any]) -> None:
             raise ProblemError(f"{where}: {reason} ({value!r})") from None
 
 
+#: the linear solvers IPOPT knows by name; which of them this build has is probed
+LINEAR_SOLVERS = ("mumps", "spral", "ma27", "ma57", "ma77", "ma86", "ma97", "pardiso", "pardisomkl")
+_AVAILABLE: dict[str, bool] = {}
+
+
+def _probe_linear_solver(name: str) -> None:
+    """Exit 0 if a tiny NLP solves with the linear solver `name` (run in a forked process)."""
+    x = ca.SX.sym("x")
+    quiet = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"}
+    try:
+        probe = ca.nlpsol(
+            "probe", "ipopt", {"x": x, "f": (x - 1) ** 2}, {**quiet, "ipopt.linear_solver": name}
+        )
+        probe(x0=0)
+        ok = probe.stats()["return_status"] != "Invalid_Option"
+    except RuntimeError:
+        ok = False
+    os._exit(0 if ok else 1)
+
+
+def linear_solver_available(name: str) -> bool:
+    """Whether this IPOPT build has the linear solver `name`: a tiny NLP solved with it, in a
+    forked process (a missing solver makes IPOPT return Invalid_Option only at solve time,
+    and loading some missing HSL solvers crashes the process: ma97 here)."""
+    if name not in _AVAILABLE:
+        import multiprocessing as mp
+
+        proc = mp.get_context("fork").Process(target=_probe_linear_solver, args=(str(name),))
+        with open(os.devnull, "w") as null, redirect_stdout(null):
+            proc.start()
+            proc.join()
+        _AVAILABLE[name] = proc.exitcode == 0
+    return _AVAILABLE[name]
+
+
+def check_linear_solver(options: Mapping[str, Any] | None) -> None:
+    """ProblemError naming `solver.ipopt.linear_solver` and the solvers this build has, if the
+    options ask for one it lacks."""
+    opts = _prefixed(options)
+    name = opts.get("ipopt.linear_solver")
+    if name is None or linear_solver_available(str(name)):
+        return
+    have = ", ".join(n for n in LINEAR_SOLVERS if linear_solver_available(n))
+    raise ProblemError(
+        f"solver.ipopt.linear_solver: {str(name)!r} is not in this IPOPT build (available: {have})"
+    )
+
+
 class Solver:
     """Solves a `TranscribedNLP` with IPOPT; the nlpsol object is built once per option set.
 
@@ -190,6 +239,7 @@ class Solver:
     ) -> None:
         self.nlp = nlp
         options = dict(options or {})
+        check_linear_solver(options)
         warm = options.pop("warm_start", None) or {}
         self.warm_options = _prefixed({**WARM_START, **dict(warm)})
         self.options = _ipopt_options(options)

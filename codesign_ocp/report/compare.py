@@ -10,7 +10,6 @@ with figures. Published values come from the file's `model.options.published` (`
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -168,6 +167,8 @@ def _run_one(spec: ProblemSpec, run: Run, opts: Mapping[str, Any]) -> Outcome:
     except Exception as e:  # recorded, the other strategies still run
         oc.error = f"{type(e).__name__}: {e}"
     oc.wall_s = time.perf_counter() - t
+    if oc.result is not None and oc.result.interrupted:
+        raise KeyboardInterrupt  # Ctrl-C stopped this run's solve: the comparison stops
     return oc
 
 
@@ -187,13 +188,13 @@ def _worker_start(spec: ProblemSpec, opts: Mapping[str, Any]) -> None:
 
 def _worker_run(task: tuple[int, Run]) -> tuple[int, dict | None, str | None, float]:
     """Run one strategy; the result as plain data (the Solution as its payload)."""
+    from ..strategies.isolated import result_payload
+
     i, run = task
     oc = _run_one(_WORKER["spec"], run, _WORKER["opts"])
-    r = oc.result
-    if r is None:
+    if oc.result is None:
         return i, None, oc.error, oc.wall_s
-    fields = {f.name: getattr(r, f.name) for f in dataclasses.fields(r) if f.name != "solution"}
-    return i, {"cls": type(r), "fields": fields, "solution": r.solution.payload()}, None, oc.wall_s
+    return i, result_payload(oc.result), None, oc.wall_s
 
 
 def _run_parallel(
@@ -208,7 +209,7 @@ def _run_parallel(
     import multiprocessing as mp
 
     from ..nlp import TranscribedNLP
-    from ..solution import Solution
+    from ..strategies.isolated import result_from_payload
 
     nlp = TranscribedNLP(spec.problem, **dict(spec.transcription))
     out: list[Outcome | None] = [None] * len(runs)
@@ -217,8 +218,7 @@ def _run_parallel(
         for i, res, error, wall in pool.imap_unordered(_worker_run, list(enumerate(runs))):
             oc = Outcome(runs[i], error=error, wall_s=wall)
             if res is not None:
-                sol = Solution.from_payload(nlp, res["solution"])
-                oc.result = res["cls"](solution=sol, **res["fields"])
+                oc.result = result_from_payload(nlp, res)
             out[i] = oc
             if on_done is not None:
                 on_done(oc)
@@ -711,10 +711,10 @@ def run_command(
     if not quiet:
         print(f"{spec.problem.name}: comparing " + ", ".join(r.label for r in runs))
     t = time.perf_counter()
-    outcomes = run_all(spec, runs, on_done=show, jobs=jobs)
-    add_resimulations(spec.problem, outcomes)
-    comp = comparison(spec, outcomes, argv, time.perf_counter() - t, jobs)
-    with staged_folder(out, "compare") as tmp:
+    with staged_folder(out, "compare") as tmp:  # checked and locked before the runs
+        outcomes = run_all(spec, runs, on_done=show, jobs=jobs)
+        add_resimulations(spec.problem, outcomes)
+        comp = comparison(spec, outcomes, argv, time.perf_counter() - t, jobs)
         figs = write(tmp, comp, outcomes, spec.problem)
     if markdown_copy is not None:
         rel = os.path.relpath(out / FIGURES, markdown_copy.parent)

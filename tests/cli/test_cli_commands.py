@@ -70,8 +70,33 @@ def test_simulate_writes_trajectories(workdir, capsys):
     assert s["objective_terms"]["move"]["actuator"] == pytest.approx(3.0)  # c b^2, u = 0
     assert (out / "move.csv").read_text().startswith("time,x,v,u")
     assert (out / "plots" / "trajectories_move.png").is_file()
-    assert "scenario move: cost 3" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "scenario move: cost 3" in text
+    # u = 0 leaves the cart at rest: its cost is reported beside what the trajectory violates
+    assert s["feasible"] is False
+    worst = s["violations"]["move"][0]
+    assert worst["name"] == "final value of state x (0, not 1)" and worst["violation"] == 1.0
+    assert "1.000e+00  final value of state x (0, not 1) at t = 1 s" in text
     assert temp_leftovers(workdir) == []
+
+
+def test_simulate_reports_bound_and_path_violations(workdir, capsys):
+    """A cart-pole push held at 20 N runs past the track's end (|q1| <= 2) and breaks a path
+    constraint; both are named with where they happen."""
+    path = write(
+        workdir,
+        "push.yaml",
+        (BENCH / "cart_pole.yaml").read_text()
+        + "\nconstraints:\n  path: [{name: speed, expr: dq1, ub: 5}]\n",
+    )
+    assert main(["simulate", str(path), "--set", "controls.F.init=20"]) == 0
+    faults = summary(workdir / "runs" / "cart_pole-simulation")["violations"]["swing_up"]
+    names = [f["name"] for f in faults]
+    assert "state q1 above its upper bound 2" in names
+    assert "path constraint speed above 5" in names
+    q1 = next(f for f in faults if f["name"] == "state q1 above its upper bound 2")
+    assert q1["time"] == pytest.approx(2.0) and q1["violation"] > 0
+    assert "the trajectory violates" in capsys.readouterr().out
 
 
 def test_plot_redraws_a_run_folder(workdir, capsys):
