@@ -19,6 +19,8 @@ import numpy as np
 from .errors import ProblemError
 
 INF = math.inf
+#: the default lower bound of a free final time: t0 + MIN_HORIZON * (tf guess - t0)
+MIN_HORIZON = 1e-6
 
 #: which kinds of declared names each per-scenario mapping may hold
 SCENARIO_KEY_KINDS: tuple[tuple[str, tuple[str, ...]], ...] = (
@@ -107,7 +109,9 @@ DataSource = Callable[[np.ndarray], np.ndarray] | tuple[Sequence[float], Sequenc
 class Scenario:
     """One case of the problem: horizon, grid, data, weight and per-case overrides.
 
-    `tf` is the final time, or the initial guess of it when `free_tf` is set. `mesh` gives the
+    `tf` is the final time, or the initial guess of it when `free_tf` is set; a free final time
+    stays within `tf_bounds`, whose lower bound must lie after `t0` (default: (t0 + 1e-6 (tf -
+    t0), inf): the horizon cannot shrink to nothing or turn negative). `mesh` gives the
     relative widths of the N intervals (normalized internally); uniform when omitted. `data` maps
     each declared data input to a callable of time, a table (t, values) or a constant.
     `initial` / `final` fix states at the ends; `guess` gives initial values by name (scalar, table
@@ -119,7 +123,7 @@ class Scenario:
     N: int
     weight: float = 1.0
     free_tf: bool = False
-    tf_bounds: tuple[float, float] = (0.0, INF)
+    tf_bounds: tuple[float, float] | None = None
     t0: float = 0.0
     mesh: np.ndarray | None = None
     data: dict[str, DataSource] = field(default_factory=dict)
@@ -128,6 +132,10 @@ class Scenario:
     final: dict[str, float] = field(default_factory=dict)
     bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
     guess: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.tf_bounds is None:
+            self.tf_bounds = (self.t0 + MIN_HORIZON * abs(self.tf - self.t0), INF)
 
     def interval_fractions(self) -> np.ndarray:
         """Relative interval widths, summing to one."""
@@ -534,6 +542,11 @@ class Problem:
                 raise ProblemError(f"{w}: mesh must hold N positive interval widths")
         if s.free_tf:
             lo, hi = _check_bounds(f"{w} tf_bounds", *s.tf_bounds)
+            if not lo > s.t0:
+                raise ProblemError(
+                    f"{w}: tf_bounds: the lower bound {lo:g} is not after t0 = {s.t0:g} (the "
+                    "horizon would be empty or negative)"
+                )
             if not lo <= s.tf <= hi:
                 raise ProblemError(f"{w}: the guess tf = {s.tf} is outside tf_bounds")
             if self.data_inputs:

@@ -648,8 +648,14 @@ class _Builder:
                 raise self.error(
                     (*loc, "tf"), f"tf = {sc.tf:g} must be greater than t0 = {sc.t0:g}"
                 )
-            tf_bounds = sc.tf_bounds or (0.0, math.inf)
-            if sc.free_tf and not tf_bounds[0] <= sc.tf <= tf_bounds[1]:
+            tf_bounds = sc.tf_bounds
+            if sc.free_tf and tf_bounds is not None and not tf_bounds[0] > sc.t0:
+                raise self.error(
+                    (*loc, "tf_bounds"),
+                    f"the lower bound {tf_bounds[0]:g} is not after t0 = {sc.t0:g} (the "
+                    "horizon would be empty or negative)",
+                )
+            if sc.free_tf and tf_bounds is not None and not tf_bounds[0] <= sc.tf <= tf_bounds[1]:
                 raise self.error(
                     (*loc, "tf"),
                     f"the guess tf = {sc.tf:g} is outside tf_bounds "

@@ -61,6 +61,8 @@ def test_declaration_errors(action, fragment):
         ({"mesh": [1, 2]}, "mesh must hold N positive"),
         ({"parameters": {"x": 1}}, "'x' is not a declared parameter"),
         ({"free_tf": True, "tf_bounds": (2, 3)}, "guess tf = 1.0 is outside tf_bounds"),
+        ({"free_tf": True, "tf_bounds": (-1, 5)}, "the lower bound -1 is not after t0 = 0"),
+        ({"free_tf": True, "tf_bounds": (0, 5)}, "the lower bound 0 is not after t0 = 0"),
     ],
 )
 def test_scenario_errors(kwargs, fragment):
@@ -121,3 +123,21 @@ def test_bad_guess_table():
     p.scenarios[0].guess = {"x1": ([0, 1, 0.5], [0, 1, 2])}
     with pytest.raises(ProblemError, match="guess 'x1': table times must increase"):
         TranscribedNLP(p).initial_guess()
+
+
+def test_a_free_final_time_without_bounds_stays_after_t0():
+    """Minimum time with nothing to reach: the optimum runs to the smallest horizon allowed,
+    t0 + 1e-6 (tf - t0) by default, never to zero or below (it reached tf = -1 with a lower
+    bound of -1, and exit 0)."""
+    from codesign_ocp.nlp import TranscribedNLP
+    from codesign_ocp.solver import Solver
+
+    p = Problem("shrink")
+    x = p.state("x")
+    p.set_dynamics(x, 1.0)
+    p.mayer("time", p.final_time)
+    p.scenario("s", tf=2.0, N=5, t0=1.0, free_tf=True, initial={"x": 0.0})
+    sol = Solver(TranscribedNLP(p, "trapezoidal")).solve()
+    assert sol.success
+    tf = sol.scenarios["s"].tf
+    assert tf > 1.0 and tf == pytest.approx(1.0 + 1e-6, abs=1e-7)  # (IPOPT relaxes bounds)
