@@ -8,6 +8,7 @@ boundary and design constraints, and named Lagrange and Mayer cost terms. A `Sce
 
 from __future__ import annotations
 
+import keyword
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -169,8 +170,8 @@ class Problem:
 
     # ---- declarations -------------------------------------------------------------------
     def _declare(self, kind: str, name: str, **kw: Any) -> ca.SX:
-        if not isinstance(name, str) or not name.isidentifier():
-            raise ProblemError(f"{kind} name {name!r} is not an identifier")
+        if not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name):
+            raise ProblemError(f"{kind} name {name!r} is not an identifier (or is a keyword)")
         if name in self.variables or name in ("t", "tf"):
             raise ProblemError(f"{kind} {name!r}: the name is already declared")
         lb, ub = _check_bounds(f"{kind} {name!r}", kw.pop("lb", -INF), kw.pop("ub", INF))

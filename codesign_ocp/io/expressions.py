@@ -11,13 +11,36 @@ from __future__ import annotations
 import ast
 import difflib
 import math
-from collections.abc import Callable, Mapping
+import sys
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 
 import casadi as ca
 
 from ..errors import InputError
 
 MAX_LENGTH = 10_000
+#: at most this much of an expression is quoted in an error message
+SHOWN = 60
+
+
+@contextmanager
+def _recursion_room(n: int) -> Iterator[None]:
+    """Python builds the tree of `a - b - c ...` recursively, one level per operator, within the
+    interpreter's recursion limit (1000): room for an expression of n characters (at most
+    MAX_LENGTH, so the depth stays bounded)."""
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, old + n))
+    try:
+        yield
+    finally:
+        sys.setrecursionlimit(old)
+
+
+def shorten(text: str, n: int = SHOWN) -> str:
+    """`text` cut to n characters, with an ellipsis where it was cut."""
+    return text if len(text) <= n else text[: n - 3] + "..."
+
 
 #: allowed functions: name -> (casadi function, number of arguments, or None for two or more)
 FUNCTIONS: dict[str, tuple[Callable[..., ca.SX], int | None]] = {
@@ -118,8 +141,7 @@ class _Translator:
         self.unavailable, self.states = unavailable, states
 
     def fail(self, message: str) -> InputError:
-        shown = self.shown if len(self.shown) <= 60 else self.shown[:57] + "..."
-        return InputError(f"in {shown!r}: {message}")
+        return InputError(f"in {shorten(self.shown)!r}: {message}")
 
     def source(self, node: ast.AST) -> str:
         seg = ast.get_source_segment(self.text, node) or "?"
@@ -137,16 +159,7 @@ class _Translator:
         if isinstance(node, ast.UnaryOp):
             return self.unary(node)
         if isinstance(node, ast.BinOp):
-            op = _BINARY.get(type(node.op))
-            if op is None:
-                raise self.fail(
-                    f"operator {_OPERATOR_NAMES.get(type(node.op), '?')!r} is not "
-                    "allowed (use + - * / ** ^)"
-                )
-            out = op(self.visit(node.left), self.visit(node.right))
-            if out.is_constant() and not math.isfinite(float(ca.evalf(out))):
-                raise self.fail(f"{self.source(node)} is not finite")
-            return out
+            return self.binary(node)
         if isinstance(node, ast.Compare):
             return self.compare(node)
         if isinstance(node, ast.BoolOp):
@@ -159,6 +172,26 @@ class _Translator:
             return self.call(node)
         what = _CONSTRUCTS.get(type(node), type(node).__name__)
         raise self.fail(f"{what} is not allowed{self.snippet(node)}")
+
+    def binary(self, node: ast.BinOp) -> ca.SX:
+        """A chain a + b - c ... (left-nested in the tree) folded in a loop, not by recursion:
+        a flat sum of thousands of terms is not deeply nested."""
+        chain = []
+        while isinstance(node, ast.BinOp):
+            chain.append(node)
+            node = node.left
+        out = self.visit(node)
+        for link in reversed(chain):
+            op = _BINARY.get(type(link.op))
+            if op is None:
+                raise self.fail(
+                    f"operator {_OPERATOR_NAMES.get(type(link.op), '?')!r} is not "
+                    "allowed (use + - * / ** ^)"
+                )
+            out = op(out, self.visit(link.right))
+            if out.is_constant() and not math.isfinite(float(ca.evalf(out))):
+                raise self.fail(f"{self.source(link)} is not finite")
+        return out
 
     def constant(self, node: ast.Constant) -> ca.SX:
         v = node.value
@@ -189,7 +222,7 @@ class _Translator:
         if name in FUNCTIONS or name in self.endpoints:
             raise self.fail(f"{name!r} is a function: call it, e.g. {name}(...)")
         known = [*self.names, *CONSTANTS, *self.unavailable]
-        raise self.fail(f"unknown name {name!r}{did_you_mean(name, known)}")
+        raise self.fail(f"unknown name {shorten(name, 40)!r}{did_you_mean(name, known)}")
 
     def unary(self, node: ast.UnaryOp) -> ca.SX:
         v = self.visit(node.operand)
@@ -293,12 +326,20 @@ def parse_expression(
         raise InputError(f"expression longer than {MAX_LENGTH} characters")
     source = text.replace("^", "**")
     try:
-        tree = ast.parse(source.strip(), mode="eval")
+        with _recursion_room(len(source)):
+            tree = ast.parse(source.strip(), mode="eval")
     except SyntaxError as e:
+        stripped = text.strip()
+        if e.offset and len(stripped) > SHOWN:
+            near = stripped[max(0, e.offset - 1 - SHOWN // 2) : e.offset - 1 + SHOWN // 2]
+            raise InputError(
+                f"in {shorten(stripped)!r} ({len(stripped)} characters): invalid syntax at "
+                f"column {e.offset}, near {near!r}"
+            ) from None
         detail = f" at column {e.offset}" if e.offset else ""
-        raise InputError(f"in {text.strip()!r}: invalid syntax{detail}") from None
+        raise InputError(f"in {shorten(stripped)!r}: invalid syntax{detail}") from None
     except (RecursionError, MemoryError, ValueError):
-        raise InputError(f"in {text.strip()[:40]!r}...: expression too deeply nested") from None
+        raise InputError(f"in {shorten(text.strip())!r}: expression too deeply nested") from None
     tr = _Translator(
         source.strip(),
         text.strip(),
@@ -312,7 +353,7 @@ def parse_expression(
     except RecursionError:
         raise InputError("expression too deeply nested") from None
     if not isinstance(out, ca.SX) or out.numel() != 1:
-        raise InputError(f"in {text.strip()!r}: expected a scalar expression")
+        raise InputError(f"in {shorten(text.strip())!r}: expected a scalar expression")
     return out
 
 
@@ -320,10 +361,10 @@ def evaluate_constant(text: str | float | int, numbers: Mapping[str, float]) -> 
     """The number given by a constant expression over named numbers (and `pi`)."""
     e = parse_expression(text, numbers)
     if not e.is_constant():
-        raise InputError(f"in {str(text).strip()!r}: not a constant")
+        raise InputError(f"in {shorten(str(text).strip())!r}: not a constant")
     v = float(ca.evalf(e))
     if not math.isfinite(v):
-        raise InputError(f"{str(text).strip()!r} evaluates to {v}, not a finite number")
+        raise InputError(f"{shorten(str(text).strip())!r} evaluates to {v}, not a finite number")
     return v
 
 

@@ -9,6 +9,7 @@ declarations, or from a registered model component that the file's declarations 
 from __future__ import annotations
 
 import csv
+import keyword
 import math
 import re
 from collections.abc import Iterator, Mapping, Sequence
@@ -368,6 +369,10 @@ class _Builder:
             )
         if name in RESERVED:
             raise self.error(loc, f"{name!r} is reserved (a function, constant or the time)")
+        if keyword.iskeyword(name):
+            raise self.error(
+                loc, f"{name!r} is a keyword of the expression language; choose another name"
+            )
         if name in self.problem.variables or name in self.expressions:
             raise self.error(loc, f"{name!r} is already declared")
 

@@ -50,6 +50,9 @@ def value(text, xv=0.7, uv=-1.3, **kw):
         ("1e-3 * x", 0.7e-3),
         (3, 3.0),
         (2.5, 2.5),
+        ("+".join(["x"] * 1000), 700.0),  # a flat sum is not deeply nested
+        ("-".join(["u"] * 3000), -1.3 + 2999 * 1.3),
+        ("*".join(["1"] * 2000) + "*x", 0.7),
     ],
 )
 def test_accepted(text, expected):
@@ -106,6 +109,21 @@ def test_refused(text, fragment):
     with pytest.raises(InputError) as err:
         parse_expression(text, NAMES)
     assert fragment in str(err.value)
+
+
+def test_a_long_bad_expression_is_quoted_short():
+    """A 10 kB expression with a fault far inside: one short line, the place named."""
+    text = "+".join(["x"] * 3000) + " * * u " + "+".join(["u"] * 1800)
+    assert 9000 < len(text) < 10000
+    with pytest.raises(InputError) as err:
+        parse_expression(text, NAMES)
+    message = str(err.value)
+    assert len(message) < 250 and "\n" not in message
+    assert f"({len(text)} characters): invalid syntax at column" in message
+    assert "* * u" in message  # the text near the fault
+    with pytest.raises(InputError) as err:
+        parse_expression("+".join(["x"] * 1000) + "+" + "y" * 5000, NAMES)
+    assert len(str(err.value)) < 250 and "unknown name 'yyy" in str(err.value)
 
 
 def test_unavailable_names_give_the_reason():
