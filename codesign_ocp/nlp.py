@@ -564,7 +564,8 @@ class TranscribedNLP:
         if source is not None and hasattr(source, "guess_source"):
             source = source.guess_source()
         source = source or {}
-        design = np.array([v.init for v in self.designs], float)
+        start = self.problem.initial_design()
+        design = np.array([start[v.name] for v in self.designs], float)
         extra_design = source.get("__design__", {}) if isinstance(source, dict) else {}
         for i, v in enumerate(self.designs):
             if v.name in extra_design:

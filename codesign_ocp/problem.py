@@ -434,6 +434,16 @@ class Problem:
     def data_inputs(self) -> list[Variable]:
         return self.of_kind("data")
 
+    def initial_design(self) -> dict[str, float]:
+        """Where the design starts: a scenario's `guess` of a design variable, else its `init`
+        (scenarios that guess it must agree: `validate`)."""
+        out = {v.name: v.init for v in self.designs}
+        for s in self.scenarios:
+            for n, g in s.guess.items():
+                if n in out:
+                    out[n] = float(g)
+        return out
+
     def syms(self, kind: str) -> ca.SX:
         return (
             ca.vertcat(*[v.sym for v in self.of_kind(kind)]) if self.of_kind(kind) else ca.SX(0, 1)
@@ -505,6 +515,34 @@ class Problem:
             raise ProblemError(f"problem {self.name!r}: no cost term")
         for s in self.scenarios:
             self._validate_scenario(s)
+        self._validate_design_guesses()
+
+    def _validate_design_guesses(self) -> None:
+        """A scenario's guess of a design variable is one number within its bounds, the same in
+        every scenario that gives one (the design is shared)."""
+        seen: dict[str, tuple[str, float]] = {}
+        for s in self.scenarios:
+            for n, g in s.guess.items():
+                v = self.variables[n]
+                if v.kind != "design":
+                    continue
+                try:
+                    x = float(g)
+                except (TypeError, ValueError):
+                    raise ProblemError(
+                        f"scenario {s.name!r}.guess.{n}: the guess of a design variable is one "
+                        "number"
+                    ) from None
+                if not (math.isfinite(x) and v.lb <= x <= v.ub):
+                    raise ProblemError(
+                        f"scenario {s.name!r}.guess.{n}: {x:g} is outside [{v.lb:g}, {v.ub:g}]"
+                    )
+                if n in seen and seen[n][1] != x:
+                    raise ProblemError(
+                        f"scenario {s.name!r}.guess.{n}: {x:g}, but scenario {seen[n][0]!r} "
+                        f"guesses {seen[n][1]:g} (the design is shared by every scenario)"
+                    )
+                seen[n] = (s.name, x)
 
     def _allowed_symbols(self) -> dict[str, set[str]]:
         by_kind = {

@@ -83,7 +83,7 @@ def simulate(
     problem.validate()
     states, ctrls = problem.states, problem.controls
     des, prm, dat = problem.designs, problem.parameters, problem.data_inputs
-    dvals = {v.name: v.init for v in des}
+    dvals = problem.initial_design()
     for n, v in (design or {}).items():
         if n not in dvals:
             raise ProblemError(f"simulate: unknown design variable {n!r}")
@@ -249,7 +249,8 @@ def violations(
             sim.t[-1:],
         )
 
-    dvals = np.array([sim.design.get(v.name, v.init) for v in problem.designs], float)
+    start = problem.initial_design()
+    dvals = np.array([sim.design.get(v.name, start[v.name]) for v in problem.designs], float)
     pvals = {v.name: v.init for v in problem.parameters}
     pvals.update(sc.parameters)
     pvals.update(parameters or {})

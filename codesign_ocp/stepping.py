@@ -50,7 +50,8 @@ def scheme_guess(
     Raises SolveError naming the scenario and time where a step's Newton solve fails.
     """
     step = _step_function(nlp)
-    dvec = np.array([v.init for v in nlp.designs], float)
+    start = nlp.problem.initial_design()
+    dvec = np.array([start[v.name] for v in nlp.designs], float)
     names = [v.name for v in nlp.designs]
     for n, v in (design or {}).items():
         dvec[names.index(n)] = float(v)

@@ -673,11 +673,17 @@ class _Builder:
                     raise self.error((*loc, "data"), f"no values for data input {d.name!r}")
             if sc.free_tf and p.data_inputs:
                 raise self.error((*loc, "free_tf"), "data inputs need a fixed final time")
-            designs = {v.name for v in p.designs}
+            designs = {v.name: v for v in p.designs}
             for n, g in sc.guess.items():
                 if n in designs and g.constant is None:
                     raise self.error(
                         (*loc, "guess", n), "the guess of a design variable is one number"
+                    )
+                v = designs.get(n)
+                if v is not None and not v.lb <= g.constant <= v.ub:
+                    raise self.error(
+                        (*loc, "guess", n),
+                        f"{g.constant:g} is outside the bounds [{v.lb:g}, {v.ub:g}] of {n!r}",
                     )
             with self.at(*loc):
                 p.scenario(

@@ -172,7 +172,8 @@ class CoDesignSetup:
         return sol, False
 
     def initial(self, names: list[str]) -> dict[str, float]:
-        return {n: self.problem.variables[n].init for n in names}
+        start = self.problem.initial_design()
+        return {n: start[n] for n in names}
 
     @staticmethod
     def values(sol: Solution, names: list[str]) -> dict[str, float]:

@@ -295,7 +295,7 @@ def continuation(
     params = {parameter: float(values[0])} if parameter else {}
     stages: list[dict] = []
     t0 = time.perf_counter()
-    fixed = {v.name: v.init for v in nlp.designs}
+    fixed = problem.initial_design()
     sim_params = {**params, **(start_parameters or {})}
     if design_search is not None:
         found = _design_search(problem, design_search, params)

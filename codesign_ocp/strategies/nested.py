@@ -156,7 +156,8 @@ def outer_search(
 def outer_box(problem: Problem, plant: list[str]) -> OuterBox:
     lo = np.array([problem.variables[n].lb for n in plant], float)
     hi = np.array([problem.variables[n].ub for n in plant], float)
-    x0 = np.array([problem.variables[n].init for n in plant], float)
+    start = problem.initial_design()
+    x0 = np.array([start[n] for n in plant], float)
     fin = np.isfinite(lo) & np.isfinite(hi)
     span = np.where(fin, hi - lo, np.maximum(np.abs(x0), 1.0))
     lo = np.where(np.isfinite(lo), lo, x0 - span / 2)

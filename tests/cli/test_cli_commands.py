@@ -80,6 +80,13 @@ def test_simulate_writes_trajectories(workdir, capsys):
     assert temp_leftovers(workdir) == []
 
 
+def test_simulate_starts_from_a_scenario_guess_of_the_design(workdir):
+    assert main(["simulate", ACTUATOR, *grid(10), "--set", "scenarios.0.guess.b=2"]) == 0
+    s = summary(workdir / "runs" / "actuator_sizing-simulation")
+    assert s["design"] == {"b": 2.0}
+    assert s["objective_terms"]["move"]["actuator"] == pytest.approx(12.0)  # c b^2 at b = 2
+
+
 def test_simulate_reports_bound_and_path_violations(workdir, capsys):
     """A cart-pole push held at 20 N runs past the track's end (|q1| <= 2) and breaks a path
     constraint; both are named with where they happen."""

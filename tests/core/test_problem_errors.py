@@ -141,3 +141,35 @@ def test_a_free_final_time_without_bounds_stays_after_t0():
     assert sol.success
     tf = sol.scenarios["s"].tf
     assert tf > 1.0 and tf == pytest.approx(1.0 + 1e-6, abs=1e-7)  # (IPOPT relaxes bounds)
+
+
+def test_a_scenario_guess_of_a_design_variable_is_where_the_design_starts():
+    """It was accepted and ignored: the design started at its `init` all the same."""
+    p = examples.actuator_sizing(N=20)
+    p.scenarios[0].guess["b"] = 2.0
+    assert p.initial_design() == {"b": 2.0}
+    nlp = TranscribedNLP(p, "trapezoidal")
+    w0 = nlp.initial_guess()
+    assert nlp.design_vector(w0)[0] == pytest.approx(2.0)
+    from codesign_ocp.strategies import run_strategy
+
+    res = run_strategy("continuation", p, {"scheme": "trapezoidal"}, {}, start="problem")
+    start = next(s for s in res.stages if s["stage"] == "initial design fixed")
+    assert start["objective"] == pytest.approx(12 / 2.0**2 + 3 * 2.0**2, rel=2e-2)  # J(b) at 2
+    assert res.solution.design["b"] == pytest.approx(math.sqrt(2), rel=1e-3)
+
+
+@pytest.mark.parametrize(
+    ("guesses", "fragment"),
+    [
+        ([20.0], r"20 is outside \[0.1, 10\]"),
+        ([2.0, 3.0], "3, but scenario 's0' guesses 2"),
+    ],
+)
+def test_design_guesses_are_checked(guesses, fragment):
+    p = examples.actuator_sizing(N=5)
+    p.scenarios.clear()
+    for i, g in enumerate(guesses):
+        p.scenario(f"s{i}", tf=1.0, N=5, initial={"x": 0, "v": 0}, guess={"b": g})
+    with pytest.raises(ProblemError, match=fragment):
+        p.validate()
