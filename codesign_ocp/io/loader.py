@@ -562,7 +562,11 @@ class _Builder:
                 what = " or ".join(k.replace("data", "data input") for k in kinds)
                 raise self.error((*loc, n), f"{n!r} is not a declared {what}{did_you_mean(n, ok)}")
 
-    def source(self, loc: Loc, spec: SourceSpec, what: str) -> Any:
+    def source(
+        self, loc: Loc, spec: SourceSpec, what: str, horizon: tuple[float, float] | None = None
+    ) -> Any:
+        """A constant or a table (t, values); a data table (`horizon` given) must cover the
+        horizon unless it says `extrapolate: hold`."""
         forms = [
             spec.constant is not None,
             spec.t is not None or spec.values is not None,
@@ -575,6 +579,10 @@ class _Builder:
                 "table: (with columns:)",
             )
         if spec.constant is not None:
+            if spec.extrapolate is not None:
+                raise self.error(
+                    (*loc, "extrapolate"), f"{what}: a constant needs no extrapolation"
+                )
             return spec.constant
         if spec.table is None:
             if spec.t is None or spec.values is None:
@@ -592,6 +600,16 @@ class _Builder:
             raise self.error(loc, f"{what}: t has {len(t)} entries, values has {len(v)}")
         if any(b <= a for a, b in zip(t, t[1:], strict=False)):
             raise self.error(loc, f"{what}: the times must increase")
+        if horizon is not None and spec.extrapolate is None:
+            t0, tf = horizon
+            slack = 1e-9 * max(abs(tf - t0), 1.0)
+            if t[0] > t0 + slack or t[-1] < tf - slack:
+                raise self.error(
+                    loc,
+                    f"{what}: the table covers [{t[0]:g}, {t[-1]:g}] s, the horizon is "
+                    f"[{t0:g}, {tf:g}] s (extend the table, or write extrapolate: hold to hold "
+                    "its end values)",
+                )
         return (np.asarray(t, float), np.asarray(v, float))
 
     def read_table(self, loc: Loc, name: str, columns: list[str | int]) -> tuple[list, list]:
@@ -696,7 +714,7 @@ class _Builder:
                     t0=sc.t0,
                     mesh=None if sc.mesh is None else np.asarray(sc.mesh, float),
                     data={
-                        n: self.source((*loc, "data", n), s, f"data {n!r}")
+                        n: self.source((*loc, "data", n), s, f"data {n!r}", (sc.t0, sc.tf))
                         for n, s in sc.data.items()
                     },
                     parameters=dict(sc.parameters),

@@ -194,6 +194,7 @@ Column = Annotated[str | int, PlainValidator(_column)]
 Scheme = Annotated[str, PlainValidator(_choice("transcription scheme", tuple(SCHEMES)))]
 Strategy = Annotated[str, PlainValidator(_choice("strategy", STRATEGIES))]
 Degree = Annotated[int, PlainValidator(_degree)]
+Extrapolate = Annotated[str, PlainValidator(_choice("extrapolation", ("hold",)))]
 OptionValue = Annotated[str | int | float, PlainValidator(_option_value)]
 
 
@@ -270,7 +271,8 @@ class Cost(_Model):
 class SourceSpec(_Model):
     """Values over time: a constant, a table t / values, or two columns of a CSV file.
 
-    A bare number is short for `{constant: number}`.
+    A bare number is short for `{constant: number}`. A data table must cover the scenario's
+    horizon unless `extrapolate: hold` says to hold its first and last values beyond it.
     """
 
     constant: Number | None = None
@@ -278,6 +280,7 @@ class SourceSpec(_Model):
     values: list[Number] | None = None
     table: str | None = None
     columns: list[Column] | None = None
+    extrapolate: Extrapolate | None = None
 
     @model_validator(mode="before")
     @classmethod

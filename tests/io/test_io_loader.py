@@ -111,6 +111,32 @@ def test_data_sources(tmp_path):
         load_problem(write(tmp_path, bad, "q.yaml"))
 
 
+def test_a_data_table_shorter_than_the_horizon_needs_extrapolate_hold(tmp_path):
+    """It was accepted and its last value held without a word."""
+    (tmp_path / "road.csv").write_text("t,v\n0,1\n0.5,3\n")
+    text = SMALL.replace("dynamics:", "data:\n  r: {}\ndynamics:").replace("x: u", "x: u + r")
+    short = text.replace("final: {x: 1}}", "final: {x: 1}, data: {r: {table: road.csv}}}")
+    with pytest.raises(InputError, match=r"covers \[0, 0.5\] s, the horizon is \[0, 1\] s"):
+        load_problem(write(tmp_path, short))
+    held = short.replace("{table: road.csv}", "{table: road.csv, extrapolate: hold}")
+    spec = load_problem(write(tmp_path, held, "held.yaml"))
+    nlp = TranscribedNLP(spec.problem, "trapezoidal")
+    assert nlp.sample_data(spec.problem.scenarios[0], np.array([0.25, 1.0]))[0].tolist() == [
+        2.0,
+        3.0,
+    ]
+    with pytest.raises(InputError, match="a constant needs no extrapolation"):
+        load_problem(
+            write(
+                tmp_path,
+                text.replace(
+                    "final: {x: 1}}", "final: {x: 1}, data: {r: {constant: 1, extrapolate: hold}}}"
+                ),
+                "c.yaml",
+            )
+        )
+
+
 def test_model_component(tmp_path):
     """A registered component builds the Problem; the file adds a cost and the scenarios."""
     seen = {}
