@@ -252,6 +252,17 @@ def _validate(path: Path, overrides: Sequence[str]) -> tuple[ProblemFile, _Place
     return pf, places
 
 
+def _check_strategy_options(pf: ProblemFile, places: _Places) -> None:
+    """The file's strategy options against the strategy's declaration (strategies.options)."""
+    from ..strategies import STRATEGIES  # noqa: F401 (registers the strategies)
+    from ..strategies.options import OptionError, resolve
+
+    try:
+        resolve(pf.strategy.name, pf.strategy.options)
+    except OptionError as e:
+        raise places.error(("strategy", "options", e.key), e.message) from None
+
+
 def _plain(value: Any) -> Any:
     if isinstance(value, Mapping):
         return {k: _plain(v) for k, v in value.items()}
@@ -289,6 +300,7 @@ def load_problem(path: str | Path, overrides: Sequence[str] = ()) -> ProblemSpec
     """
     path = Path(path)
     pf, places = _validate(path, overrides)
+    _check_strategy_options(pf, places)
     config = _resolve(pf, path)
     problem = _Builder(pf, config, path, places).build()
     return ProblemSpec(

@@ -70,7 +70,23 @@ def parse_run(text: str) -> Run:
         if not eq or not key.strip().isidentifier():
             raise InputError(f"{text!r}: option {part!r} is not key=value", location="--strategies")
         opts.append((key.strip(), yaml.load(value.strip(), Loader=YamlLoader)))
-    return Run(name, tuple(opts))
+    run = Run(name, tuple(opts))
+    check_options(run)
+    return run
+
+
+def check_options(run: Run, own: Mapping[str, Any] | None = None) -> None:
+    """InputError (at --strategies) if the run's options, over `own` (the file's options of
+    its strategy), do not match the strategy's declaration."""
+    from ..strategies import STRATEGIES
+    from ..strategies.options import OptionError, resolve
+
+    if run.strategy not in STRATEGIES:
+        return  # reported with the registered names by run_all
+    try:
+        resolve(run.strategy, {**dict(own or {}), **dict(run.options)})
+    except OptionError as e:
+        raise InputError(f"{run.label!r}: {e.message}", location="--strategies") from None
 
 
 def published(config: Mapping[str, Any]) -> dict[str, Any]:

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import inspect
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
@@ -11,6 +12,7 @@ from typing import Any
 from ..errors import ProblemError
 from ..problem import Problem
 from ..solution import Solution
+from .options import DECLARED, Option, resolve
 
 
 @dataclass
@@ -62,9 +64,24 @@ STRATEGIES: dict[str, StrategyFn] = {}
 COMPARED: list[str] = []
 
 
-def register(name: str, compared: bool = True) -> Callable[[StrategyFn], StrategyFn]:
+def register(
+    name: str, compared: bool = True, options: Sequence[Option] = ()
+) -> Callable[[StrategyFn], StrategyFn]:
+    """Register a strategy with its declared options (strategies.options): the function takes
+    (problem, transcription, solver_options, *, guess, <each option>), no option defaults of
+    its own, so that the declaration is the one place they are written."""
+
     def deco(fn: StrategyFn) -> StrategyFn:
+        params = inspect.signature(fn).parameters
+        taken = [n for n, p in params.items() if p.kind is inspect.Parameter.KEYWORD_ONLY]
+        declared = [o.name for o in options]
+        if sorted(taken) != sorted(["guess", *declared]):
+            raise TypeError(
+                f"strategy {name!r}: keyword parameters {taken} do not match its declared "
+                f"options {declared} (and guess)"
+            )
         STRATEGIES[name] = fn
+        DECLARED[name] = tuple(options)
         if compared and name not in COMPARED:
             COMPARED.append(name)
         return fn
@@ -90,9 +107,13 @@ def run_strategy(
     transcription: Mapping[str, Any] | None = None,
     solver_options: Mapping[str, Any] | None = None,
     time_limit_s: float | None = None,
+    guess: Any = None,
     **options: Any,
 ) -> StrategyResult:
-    """Run the strategy `name` on `problem` (transcription: scheme, degree; IPOPT options).
+    """Run the strategy `name` on `problem` (transcription: scheme, degree; IPOPT options;
+    `options`: the strategy's own, checked against its declaration, defaults filled in:
+    OptionError for an unknown one or a bad value; `guess`: the initial point, see
+    `Solver.solve`).
 
     `time_limit_s`: wall-clock limit of the whole strategy; when it passes, the running IPOPT
     solve stops at its next iteration and the result is the point reached, marked so (as after
@@ -110,10 +131,17 @@ def run_strategy(
     from ..solver import SolveInterrupted
     from ..stopping import time_limit
 
+    options = resolve(name, options)
     t = time.perf_counter()
     try:
         with threadpool_limits(limits=1, user_api="blas"), time_limit(time_limit_s):
-            res = fn(problem, dict(transcription or {}), dict(solver_options or {}), **options)
+            res = fn(
+                problem,
+                dict(transcription or {}),
+                dict(solver_options or {}),
+                guess=guess,
+                **options,
+            )
     except SolveInterrupted as stop:  # keep what the stopped solve had reached
         res = interrupted_result(name, stop.solution, stop.reason)
     res.time_s = time.perf_counter() - t

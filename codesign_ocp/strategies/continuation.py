@@ -50,6 +50,7 @@ from ..errors import ProblemError, SolveError
 from ..problem import Problem
 from ..solution import Solution
 from .base import CoDesignSetup, StrategyResult, register, stage_summary
+from .options import Option
 
 
 @dataclass
@@ -244,48 +245,117 @@ def trust_region_steps(
     return cur, stages
 
 
-def _capped_solver(nlp, solver_options: dict, max_iter, key: str):
+def _capped_solver(nlp, solver_options: dict, max_iter):
     """A Solver of the same NLP and options with IPOPT's max_iter set (None: none needed)."""
     if max_iter is None:
         return None
     from ..solver import Solver
 
-    if isinstance(max_iter, bool) or int(max_iter) != max_iter or max_iter < 1:
-        raise ProblemError(f"continuation: {key} must be a positive integer, got {max_iter!r}")
     opts = dict(solver_options or {})
     expand = bool(opts.pop("expand", False))
     return Solver(nlp, {**opts, "max_iter": int(max_iter)}, expand=expand)
 
 
-@register("continuation", compared=False)
+OPTIONS = (
+    Option(
+        "start",
+        "text",
+        "simulation",
+        "the first trajectory: a CVODES simulation, the scheme's own equations stepped, or the "
+        "problem's guesses (the other of simulation and scheme is tried if one fails)",
+        choices=("simulation", "scheme", "problem"),
+    ),
+    Option(
+        "start_parameters",
+        "mapping",
+        None,
+        "NLP parameter values of the start's simulation only (a softer smoothing, say)",
+    ),
+    Option(
+        "fixed_start",
+        "bool",
+        True,
+        "first solve with the design fixed at the start (false: already in the first box)",
+    ),
+    Option(
+        "design_search",
+        "text",
+        None,
+        "`hook`: start at the design the model's own design search finds (its design_search "
+        "extension)",
+        choices=("hook",),
+    ),
+    Option(
+        "design_step",
+        "number",
+        0.0,
+        "trust-region box around the last design, as a fraction of each bound range "
+        "(0: no design steps)",
+    ),
+    Option("step_growth", "positive number", 2.0, "box growth after a step ending at its edge"),
+    Option("step_shrink", "positive number", 0.5, "box shrink after a failed step"),
+    Option("min_step", "positive number", 1e-3, "stop when the box is smaller than this"),
+    Option("max_design_step", "positive number", 1.0, "the largest box"),
+    Option("max_steps", "positive integer", 40, "at most this many design steps"),
+    Option(
+        "step_max_iter",
+        "positive integer",
+        None,
+        "IPOPT iterations a design step may take (more: the step failed)",
+    ),
+    Option(
+        "restore",
+        "bool",
+        False,
+        "a failed step's design is simulated and solved fixed there; kept if it is better",
+    ),
+    Option("restore_max_iter", "positive integer", None, "IPOPT iterations of such a restoration"),
+    Option("warm", "bool", True, "warm-start each step from the last (point and multipliers)"),
+    Option(
+        "parameter",
+        "text",
+        None,
+        "an NLP parameter stepped through `values` (a smoothing sharpness, say)",
+    ),
+    Option("values", "numbers", None, "the parameter's values; steps and starts at the first"),
+    Option(
+        "validate",
+        "bool",
+        True,
+        "run the model component's validation extension on the final design, if it has one",
+    ),
+)
+
+
+@register("continuation", compared=False, options=OPTIONS)
 def continuation(
     problem: Problem,
     transcription: dict,
     solver_options: dict,
-    guess: Any = None,
-    start: str = "simulation",
-    parameter: str | None = None,
-    values: list[float] | None = None,
-    design_step: float = 0.0,
-    step_growth: float = 2.0,
-    step_shrink: float = 0.5,
-    min_step: float = 1e-3,
-    max_steps: int = 40,
-    start_parameters: dict | None = None,
-    validate: bool = True,
-    warm: bool = True,
-    fixed_start: bool = True,
-    max_design_step: float = 1.0,
-    step_max_iter: int | None = None,
-    restore: bool = False,
-    restore_max_iter: int | None = None,
-    design_search: str | None = None,
-    **_: Any,
+    *,
+    guess: Any,
+    start: str,
+    parameter: str | None,
+    values: list[float] | None,
+    design_step: float,
+    step_growth: float,
+    step_shrink: float,
+    min_step: float,
+    max_steps: int,
+    start_parameters: dict | None,
+    validate: bool,
+    warm: bool,
+    fixed_start: bool,
+    max_design_step: float,
+    step_max_iter: int | None,
+    restore: bool,
+    restore_max_iter: int | None,
+    design_search: str | None,
 ) -> StrategyResult:
     setup = CoDesignSetup(problem, transcription, solver_options)
     solver, nlp = setup.solver, setup.nlp
-    step_solver = _capped_solver(nlp, solver_options, step_max_iter, "step_max_iter")
-    restore_solver = _capped_solver(nlp, solver_options, restore_max_iter, "restore_max_iter")
+    step_solver = _capped_solver(nlp, solver_options, step_max_iter)
+    restore_solver = _capped_solver(nlp, solver_options, restore_max_iter)
     values = list(values or [])
     if parameter is not None:
         if parameter not in {v.name for v in nlp.params}:

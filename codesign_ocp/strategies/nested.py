@@ -19,7 +19,9 @@ from scipy.optimize import minimize
 
 from ..problem import Problem
 from ..solution import Solution
+from . import options as opt
 from .base import CoDesignSetup, StrategyResult, register, setup_for, stage_summary
+from .options import PASSIVE_INPUT, PLANT_GROUP, Option
 from .partial import passive_stage
 
 
@@ -164,19 +166,40 @@ def outer_box(problem: Problem, plant: list[str]) -> OuterBox:
     return OuterBox(lo, span)
 
 
-@register("nested")
+@register(
+    "nested",
+    options=(
+        PLANT_GROUP,
+        Option(
+            "start",
+            "text",
+            "passive",
+            "outer start: the passive optimum, or the initial plant with its inner optimum",
+            choices=("passive", "initial"),
+        ),
+        PASSIVE_INPUT,
+        Option(
+            "penalty",
+            "positive number",
+            1e3,
+            "outer cost added per unit of constraint violation of a failed inner solve",
+        ),
+        opt.max_outer(100),
+        opt.outer_tol(1e-9),
+    ),
+)
 def nested(
     problem: Problem,
     transcription: dict,
     solver_options: dict,
-    guess: Any = None,
-    plant_group: str = "plant",
-    start: str = "passive",
-    passive_input: float = 0.0,
-    penalty: float = 1e3,
-    max_outer: int = 100,
-    outer_tol: float = 1e-9,
-    **_: Any,
+    *,
+    guess: Any,
+    plant_group: str,
+    start: str,
+    passive_input: float,
+    penalty: float,
+    max_outer: int,
+    outer_tol: float,
 ) -> StrategyResult:
     setup = setup_for(problem, transcription, solver_options, plant_group)
     stages = []

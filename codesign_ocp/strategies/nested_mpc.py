@@ -26,9 +26,11 @@ import numpy as np
 from ..errors import ProblemError
 from ..nlp import TranscribedNLP, evaluate_source
 from ..problem import Problem, Scenario
+from . import options as opt
 from .base import CoDesignSetup, StrategyResult, register, setup_for
 from .condensed_qp import CondensedQP, OffsetFamily
 from .nested import outer_search
+from .options import GAMMA, PASSIVE_INPUT, PLANT_GROUP, Option
 from .partial import passive_stage
 
 
@@ -129,20 +131,36 @@ class ClosedLoopMPC:
         return w, f, n_qp
 
 
-@register("nested_mpc")
+@register(
+    "nested_mpc",
+    options=(
+        PLANT_GROUP,
+        Option("horizon_s", "positive number", 0.1, "the MPC's horizon [s]"),
+        PASSIVE_INPUT,
+        GAMMA,
+        opt.max_outer(15),
+        Option(
+            "fd_step",
+            "positive number",
+            1e-4,
+            "forward-difference step of the outer gradient, relative to each bound range",
+        ),
+        opt.qp_solver("qpoases"),
+    ),
+)
 def nested_mpc(
     problem: Problem,
     transcription: dict,
     solver_options: dict,
-    guess: Any = None,
-    plant_group: str = "plant",
-    horizon_s: float = 0.1,
-    passive_input: float = 0.0,
-    gamma: float = 1000.0,
-    max_outer: int = 15,
-    fd_step: float = 1e-4,
-    qp_solver: str = "qpoases",
-    **_: Any,
+    *,
+    guess: Any,
+    plant_group: str,
+    horizon_s: float,
+    passive_input: float,
+    gamma: float,
+    max_outer: int,
+    fd_step: float,
+    qp_solver: str,
 ) -> StrategyResult:
     setup = setup_for(problem, transcription, solver_options, plant_group)
     if setup.control:

@@ -18,26 +18,44 @@ from typing import Any
 import numpy as np
 
 from ..problem import Problem
+from . import options as opt
 from .base import StrategyResult, register, setup_for, stage_summary
 from .condensed_qp import CondensedQP
 from .nested import outer_search
+from .options import GAMMA, PASSIVE_INPUT, PLANT_GROUP, Option
 from .partial import passive_stage
 
 
-@register("nested_qp")
+@register(
+    "nested_qp",
+    options=(
+        PLANT_GROUP,
+        PASSIVE_INPUT,
+        GAMMA,
+        Option(
+            "violation_penalty",
+            "positive number",
+            1e4,
+            "outer cost added per unit of the QP's slack (its constraint violation)",
+        ),
+        opt.max_outer(100),
+        opt.outer_tol(1e-9),
+        opt.qp_solver("daqp"),
+    ),
+)
 def nested_qp(
     problem: Problem,
     transcription: dict,
     solver_options: dict,
-    guess: Any = None,
-    plant_group: str = "plant",
-    passive_input: float = 0.0,
-    gamma: float = 1000.0,
-    violation_penalty: float = 1e4,
-    max_outer: int = 100,
-    outer_tol: float = 1e-9,
-    qp_solver: str = "daqp",
-    **_: Any,
+    *,
+    guess: Any,
+    plant_group: str,
+    passive_input: float,
+    gamma: float,
+    violation_penalty: float,
+    max_outer: int,
+    outer_tol: float,
+    qp_solver: str,
 ) -> StrategyResult:
     setup = setup_for(problem, transcription, solver_options, plant_group)
     nlp = setup.nlp

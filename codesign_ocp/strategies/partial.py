@@ -12,6 +12,7 @@ from typing import Any
 from ..problem import Problem
 from ..solution import Solution
 from .base import CoDesignSetup, StrategyResult, register, setup_for, stage_summary
+from .options import PASSIVE_INPUT, PLANT_GROUP, Option
 
 
 def passive_stage(
@@ -45,30 +46,30 @@ def _result(name: str, sol: Solution, stages: list[dict]) -> StrategyResult:
     )
 
 
-@register("passive")
+@register("passive", options=(PASSIVE_INPUT, PLANT_GROUP))
 def passive(
     problem: Problem,
     transcription: dict,
     solver_options: dict,
-    guess: Any = None,
-    passive_input: float = 0.0,
-    plant_group: str = "plant",
-    **_: Any,
+    *,
+    guess: Any,
+    passive_input: float,
+    plant_group: str,
 ) -> StrategyResult:
     setup = setup_for(problem, transcription, solver_options, plant_group)
     sol, stage = passive_stage(setup, passive_input, guess)
     return _result("passive", sol, [stage])
 
 
-@register("sequential")
+@register("sequential", options=(PASSIVE_INPUT, PLANT_GROUP))
 def sequential(
     problem: Problem,
     transcription: dict,
     solver_options: dict,
-    guess: Any = None,
-    passive_input: float = 0.0,
-    plant_group: str = "plant",
-    **_: Any,
+    *,
+    guess: Any,
+    passive_input: float,
+    plant_group: str,
 ) -> StrategyResult:
     setup = setup_for(problem, transcription, solver_options, plant_group)
     s1, stage = passive_stage(setup, passive_input, guess)
@@ -76,17 +77,30 @@ def sequential(
     return _result("sequential", s2, [stage, stage_summary("control", s2)])
 
 
-@register("iterative")
+@register(
+    "iterative",
+    options=(
+        PASSIVE_INPUT,
+        PLANT_GROUP,
+        Option("max_cycles", "positive integer", 10, "at most this many plant/control cycles"),
+        Option(
+            "rel_tol",
+            "positive number",
+            1e-4,
+            "stop when a cycle lowers the cost by less than this, relative",
+        ),
+    ),
+)
 def iterative(
     problem: Problem,
     transcription: dict,
     solver_options: dict,
-    guess: Any = None,
-    passive_input: float = 0.0,
-    plant_group: str = "plant",
-    max_cycles: int = 10,
-    rel_tol: float = 1e-4,
-    **_: Any,
+    *,
+    guess: Any,
+    passive_input: float,
+    plant_group: str,
+    max_cycles: int,
+    rel_tol: float,
 ) -> StrategyResult:
     """Cycle 1 is the sequential strategy; each later cycle re-optimizes the plant for the
     current control, then the control for the new plant."""

@@ -10,7 +10,7 @@ from .base import StrategyResult, register, setup_for, stage_summary
 
 @register("simultaneous")
 def simultaneous(
-    problem: Problem, transcription: dict, solver_options: dict, guess: Any = None, **_: Any
+    problem: Problem, transcription: dict, solver_options: dict, *, guess: Any
 ) -> StrategyResult:
     setup = setup_for(problem, transcription, solver_options, require_plant=False)
     sol = setup.solver.solve(guess=guess)

@@ -84,12 +84,10 @@ solver:
   expand: false
   ipopt: {tol: 1.0e-6, max_iter: 1000, mumps_mem_percent: 5000}
 # The NLP is solved in warm-started stages (codesign_ocp/strategies/continuation.py): start
-# from a simulation, trust-region steps on the design, then sharpness continuation. Run with
-#   codesign solve problems/tethered_drone/ground.yaml --strategy continuation
-# (the file's schema lists the core strategies only; the options below are for continuation
-# and ignored by simultaneous)
+# from a simulation, trust-region steps on the design, then sharpness continuation
+# (docs/results/tethered_drone.md: about 7 minutes on a shared machine).
 strategy:
-  name: simultaneous
+  name: continuation
   options:
     start: simulation
     start_parameters: {sharpness: 100}
