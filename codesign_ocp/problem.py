@@ -8,11 +8,12 @@ boundary and design constraints, and named Lagrange and Mayer cost terms. A `Sce
 
 from __future__ import annotations
 
+import difflib
 import keyword
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, fields
+from typing import Any, Protocol
 
 import casadi as ca
 import numpy as np
@@ -106,6 +107,38 @@ class Constraint:
 DataSource = Callable[[np.ndarray], np.ndarray] | tuple[Sequence[float], Sequence[float]] | float
 
 
+class DesignSearch(Protocol):
+    """A model's own cheap search of the design (a single shooting on a reduced model, say).
+
+    Called with the NLP parameter values; returns {"design": {name: value}} and optionally
+    "x0" ({state: value}, the start of a simulation at that design), "guess" ({scenario:
+    {variable: (t, values)}}, its trajectory) and "stage" (its record: stage, status, success,
+    objective, iterations)."""
+
+    def __call__(self, parameters: dict[str, float]) -> dict: ...
+
+
+class Validation(Protocol):
+    """A model's own check of a design (a re-simulation with a finer model, say): returns a
+    record, e.g. {"cost": float, ...}, stored beside the result."""
+
+    def __call__(self, design: dict[str, float]) -> dict: ...
+
+
+@dataclass
+class Extensions:
+    """The extension points a model component may fill on its Problem (each optional; a
+    problem without them is solved the same way, without that step).
+
+    design_search: used by the continuation strategy with `design_search: hook`, which then
+    starts from the design found instead of the initial design; validation: run by the
+    continuation strategy on its final design (`validate: true`), stored as `validation` in
+    the result."""
+
+    design_search: DesignSearch | None = None
+    validation: Validation | None = None
+
+
 @dataclass
 class Scenario:
     """One case of the problem: horizon, grid, data, weight and per-case overrides.
@@ -167,6 +200,37 @@ class Problem:
         self.constraints: list[Constraint] = []
         self.scenarios: list[Scenario] = []
         self.design_groups: list[str] = []
+        self.extensions = Extensions()
+
+    # ---- extension points of a model component ------------------------------------------
+    def extend(self, **points: Callable) -> None:
+        """Fill extension points (see `Extensions`): `problem.extend(validation=fn)`."""
+        known = [f.name for f in fields(Extensions)]
+        for name, fn in points.items():
+            if name not in known:
+                close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+                hint = f"; did you mean {close[0]!r}?" if close else f" (known: {', '.join(known)})"
+                raise ProblemError(f"problem {self.name!r}: no extension point {name!r}{hint}")
+            if fn is not None and not callable(fn):
+                raise ProblemError(f"problem {self.name!r}: extension {name!r} is not callable")
+            setattr(self.extensions, name, fn)
+
+    # the same points under the names they had as ad-hoc attributes
+    @property
+    def design_search_hook(self) -> DesignSearch | None:
+        return self.extensions.design_search
+
+    @design_search_hook.setter
+    def design_search_hook(self, fn: DesignSearch | None) -> None:
+        self.extend(design_search=fn)
+
+    @property
+    def validation_hook(self) -> Validation | None:
+        return self.extensions.validation
+
+    @validation_hook.setter
+    def validation_hook(self, fn: Validation | None) -> None:
+        self.extend(validation=fn)
 
     # ---- declarations -------------------------------------------------------------------
     def _declare(self, kind: str, name: str, **kw: Any) -> ca.SX:

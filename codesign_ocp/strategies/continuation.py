@@ -4,9 +4,10 @@ For closed loops where a single solve from the initial design stalls (large desi
 break the loop's trajectory faster than IPOPT can restore it), the same simultaneous NLP is
 solved in stages:
 
-0. ``design_search: hook``: the problem's own cheap search of the design first
-   (``problem.design_search_hook(parameters) -> {"design": {...}, "x0": {...}, "stage": {...},
-   "guess": {scenario: {variable: (t, values)}}}``, e.g. a single shooting over the design
+0. ``design_search: hook``: the model's own cheap search of the design first (the problem's
+   ``design_search`` extension, `problem.Extensions`: ``(parameters) -> {"design": {...}, "x0":
+   {...}, "stage": {...}, "guess": {scenario: {variable: (t, values)}}}``, e.g. a single
+   shooting over the design
    variables of a reduced model); the NLP then starts from that design and the search's
    trajectory (``guess``; else the simulation from ``x0``) instead of the initial design: the
    NLP refines a design a cheaper method found, and all that follows is the same;
@@ -32,8 +33,8 @@ solved in stages:
 3. ``parameter`` / ``values``: a continuation in one NLP parameter (a smoothing sharpness),
    each solve warm-started from the last; stages 1–2 run at ``values[0]``;
 4. a last solve with the full design bounds from the final point: the reported solution;
-5. if the problem object has a ``validation_hook(design) -> dict`` (and ``validate``), its
-   result is stored as ``validation`` in the result (summary.json of a run).
+5. if the problem has a ``validation`` extension (``(design) -> dict``) and ``validate`` is
+   set, its record is stored as ``validation`` in the result (summary.json of a run).
 
 Options come from the problem file's ``strategy.options``.
 """
@@ -124,21 +125,21 @@ def _start(setup: CoDesignSetup, start: str, guess: Any, parameters: dict) -> tu
     return None, "problem guess (" + "; ".join(tried) + ")"
 
 
-def _design_search(problem: Problem, how: str, parameters: dict) -> dict:
-    """The problem's own design search (``design_search: hook``)."""
-    hook = getattr(problem, "design_search_hook", None)
-    if how != "hook":
-        raise ProblemError(f"continuation: design_search must be 'hook', got {how!r}")
-    if not callable(hook):
+def _design_search(problem: Problem, parameters: dict) -> dict:
+    """The model's own design search (``design_search: hook``: its design_search extension)."""
+    hook = problem.extensions.design_search
+    if hook is None:
         raise ProblemError(
-            f"continuation: design_search: problem {problem.name!r} has no design_search_hook"
+            f"continuation: design_search: problem {problem.name!r} has no design_search "
+            "extension (its model component sets one with problem.extend(design_search=...); "
+            "formerly design_search_hook)"
         )
     t = time.perf_counter()
     found = dict(hook(dict(parameters)))
     found.setdefault(
         "stage",
         {
-            "stage": "design search (problem hook)",
+            "stage": "design search (the model's own)",
             "status": "done",
             "success": True,
             "objective": None,
@@ -368,7 +369,7 @@ def continuation(
     fixed = problem.initial_design()
     sim_params = {**params, **(start_parameters or {})}
     if design_search is not None:
-        found = _design_search(problem, design_search, params)
+        found = _design_search(problem, params)
         stages.append(found["stage"])
         fixed = {**fixed, **found["design"]}
         t0 = time.perf_counter()
@@ -432,10 +433,10 @@ def continuation(
         )
         stages.append(stage_summary("full design bounds", final))
     sol: Solution = final
-    # a problem may carry its own check of a design (e.g. re-simulation with a finer model)
-    hook = getattr(problem, "validation_hook", None)
+    # a model may carry its own check of a design (e.g. re-simulation with a finer model)
+    hook = problem.extensions.validation
     check = None
-    if validate and callable(hook):
+    if validate and hook is not None:
         t = time.perf_counter()
         check = dict(hook(dict(sol.design)))
         check.setdefault("nlp_objective", sol.objective)

@@ -173,4 +173,3 @@ def qp_solver(default: str) -> Option:
     return Option(
         "qp_solver", "text", default, "CasADi conic plugin of the QPs (qpoases, daqp, ...)"
     )
-

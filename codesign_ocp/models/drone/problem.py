@@ -433,8 +433,8 @@ def build_problem(cfg: DroneProblemConfig | None = None, name: str = "tethered_d
         initial=dict.fromkeys(at_rest(parts.state_names), 0.0),
     )
     pb.drone_config = cfg  # for tools: validation, figures
-    pb.validation_hook = lambda design: validation_record(cfg, design)
-    pb.design_search_hook = lambda parameters: shooting_search(cfg, parameters)
+    pb.extend(validation=lambda design: validation_record(cfg, design))
+    pb.extend(design_search=lambda parameters: shooting_search(cfg, parameters))
     return pb
 
 

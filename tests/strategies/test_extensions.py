@@ -1,0 +1,67 @@
+"""Extension points of a model component (problem.Extensions): declared, set by `extend`, used
+by the continuation strategy when present; a problem without them is solved as before."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codesign_ocp import examples
+from codesign_ocp.errors import ProblemError
+from codesign_ocp.io import load_problem
+from codesign_ocp.strategies import run_strategy
+
+TRANSCRIPTION = {"scheme": "trapezoidal"}
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def continuation(problem, **options):
+    return run_strategy("continuation", problem, TRANSCRIPTION, {"tol": 1e-9}, **options)
+
+
+def test_only_declared_extension_points_can_be_set():
+    p = examples.actuator_sizing(N=10)
+    with pytest.raises(
+        ProblemError, match="no extension point 'validate'; did you mean 'validation'"
+    ):
+        p.extend(validate=lambda design: {})
+    with pytest.raises(ProblemError, match="is not callable"):
+        p.extend(validation=3)
+
+
+def test_validation_extension_is_stored_with_the_result_and_absent_without_it():
+    p = examples.actuator_sizing(N=20)
+    plain = continuation(p, start="problem").to_dict()
+    assert "validation" not in plain
+
+    seen = []
+
+    def validation(design):  # the closed form J(b) = 12 / b^2 + 3 b^2 as the "finer model"
+        seen.append(dict(design))
+        return {"cost": 12 / design["b"] ** 2 + 3 * design["b"] ** 2}
+
+    p.extend(validation=validation)
+    res = continuation(p, start="problem")
+    v = res.to_dict()["validation"]
+    assert seen == [res.solution.design]
+    assert v["cost"] == pytest.approx(12.0, rel=1e-6) and v["nlp_objective"] == res.objective
+    assert abs(v["relative_difference"]) < 5e-3  # trapezoidal N = 20 against the closed form
+    assert "validation" not in continuation(p, start="problem", validate=False).to_dict()
+
+
+def test_design_search_extension_sets_the_start_design():
+    p = examples.actuator_sizing(N=20)
+    with pytest.raises(ProblemError, match="has no design_search extension"):
+        continuation(p, design_search="hook")
+    p.extend(design_search=lambda parameters: {"design": {"b": 1.25}})
+    res = continuation(p, design_search="hook")
+    fixed = next(s for s in res.stages if s["stage"] == "searched design fixed")
+    assert fixed["objective"] == pytest.approx(12 / 1.25**2 + 3 * 1.25**2, rel=1e-2)
+    assert res.solution.design["b"] == pytest.approx(np.sqrt(2), rel=1e-3)
+
+
+def test_the_drone_component_declares_both():
+    p = load_problem(ROOT / "problems" / "tethered_drone" / "ground_short.yaml").problem
+    assert p.extensions.design_search is not None and p.extensions.validation is not None
