@@ -120,21 +120,21 @@ def run_strategy(
     Ctrl-C). A solve stuck inside one factorization is only ended by running the strategy in a
     child process (`strategies.isolated.run_isolated`).
 
-    BLAS runs on one thread: the strategies' dense products are small (condensed QPs, MPC
-    windows), and OpenBLAS's threads waiting for a busy core made them up to 100x slower.
+    BLAS and OpenMP run on one thread (`threads.one_thread`): the strategies' dense products
+    are small (condensed QPs, MPC windows), and threads waiting for a busy core made them up to
+    100x slower.
     """
     fn = STRATEGIES.get(name)
     if fn is None:
         raise ProblemError(f"unknown strategy {name!r}; choose one of " + ", ".join(STRATEGIES))
-    from threadpoolctl import threadpool_limits
-
     from ..solver import SolveInterrupted
     from ..stopping import time_limit
+    from ..threads import one_thread
 
     options = resolve(name, options)
     t = time.perf_counter()
     try:
-        with threadpool_limits(limits=1, user_api="blas"), time_limit(time_limit_s):
+        with one_thread(), time_limit(time_limit_s):
             res = fn(
                 problem,
                 dict(transcription or {}),

@@ -1,0 +1,31 @@
+"""One thread for BLAS and OpenMP inside a strategy run, whatever the environment says.
+
+The strategies' dense products are small (condensed QPs, MPC windows) and their sparse
+factorizations (MUMPS) call BLAS on small fronts: on a busy 2-core machine, threads of
+OpenBLAS (or of an OpenMP runtime) waiting for a core made them up to 100x slower. The limit
+covers every BLAS and OpenMP library `threadpoolctl` finds, including CasADi's own OpenBLAS
+under IPOPT and MUMPS (which it does not know by name, so it is registered here), so users
+need not set OMP_NUM_THREADS / OPENBLAS_NUM_THREADS themselves.
+"""
+
+from __future__ import annotations
+
+from contextlib import AbstractContextManager
+
+import casadi as ca
+from threadpoolctl import OpenBLASController, register, threadpool_limits
+
+
+class _CasadiOpenBLAS(OpenBLASController):
+    """CasADi's bundled OpenBLAS (libcasadi-tp-openblas), used by IPOPT and MUMPS."""
+
+    filename_prefixes = ("libcasadi-tp-openblas",)
+
+
+register(_CasadiOpenBLAS)
+
+
+def one_thread() -> AbstractContextManager:
+    """A block in which BLAS and OpenMP run on one thread (restored after)."""
+    ca.load_nlpsol("ipopt")  # IPOPT and CasADi's OpenBLAS loaded now: the limit reaches them
+    return threadpool_limits(limits=1)
