@@ -133,10 +133,12 @@ def outer_search(
     max_outer: int,
     outer_tol: float,
     gradient=None,
+    constraints: list[dict] | None = None,
 ):
     """SLSQP over the plant (scaled by its bounds) from x0, with the plant-only design
     constraints. fun(xp) -> (J, dJ/dxp); or, with `gradient`, fun(xp) -> J and gradient(xp) ->
-    dJ/dxp, so that line-search points cost no gradient. Returns scipy's result and the plant."""
+    dJ/dxp, so that line-search points cost no gradient. `constraints`: more SLSQP constraints
+    of xp ({"type", "fun", "jac"}). Returns scipy's result and the plant."""
     box = outer_box(setup.problem, setup.plant)
     if gradient is None:
         f, jac = (lambda z: box.wrap(fun, z)), True
@@ -149,7 +151,7 @@ def outer_search(
         jac=jac,
         method="SLSQP",
         bounds=box.bounds,
-        constraints=box.constraints(plant_only_constraints(setup)),
+        constraints=box.constraints(plant_only_constraints(setup) + list(constraints or [])),
         options={"maxiter": max_outer, "ftol": outer_tol},
     )
     return res, dict(zip(setup.plant, map(float, box.from_z(res.x))))

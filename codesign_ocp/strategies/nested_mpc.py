@@ -8,7 +8,11 @@ plant's model and data — so that the closed-loop cost is the full problem's co
 trajectory (the assembled run satisfies the full NLP's defects). The outer search over the plant
 (SLSQP with forward-difference gradients: the closed-loop cost has no exact sensitivity; they
 are computed only at the points SLSQP asks a gradient for, not at its line-search points)
-minimizes the closed-loop cost.
+minimizes the closed-loop cost subject to the closed loop keeping the full problem's inequality
+constraints (the windows only soften them, so a short horizon can break one: without this the
+search preferred plants whose loop broke the ramp's rattle space by 2.7 cm at H = 50 ms).
+Success means the outer search converged and the closed loop keeps the constraints; reaching
+`max_outer` is reported as such.
 
 Speed: for a plant, the windows' QPs share their matrices (an LQ inner problem sees the data and
 the current state as offsets only), so a run builds them once (`OffsetFamily`) and qpOASES
@@ -32,6 +36,9 @@ from .condensed_qp import CondensedQP, OffsetFamily
 from .nested import outer_search
 from .options import GAMMA, PASSIVE_INPUT, PLANT_GROUP, Option
 from .partial import passive_stage
+
+#: the largest constraint violation of a closed loop that counts as keeping the constraints
+MAX_VIOLATION = 1e-6
 
 
 class ClosedLoopMPC:
@@ -130,6 +137,16 @@ class ClosedLoopMPC:
         f = float(self.setup.solver.nlp_function(w, pvec))
         return w, f, n_qp
 
+    def margin(self, w: np.ndarray) -> float:
+        """How far a closed-loop point of the full NLP is from breaking its inequality
+        constraints: the largest of (g - ub, lb - g) over them, scaled (negative: all hold with
+        room; the windows' softened constraints let the loop break them)."""
+        nlp = self.nlp
+        g = np.array(nlp.g_function()(w, nlp.parameter_vector())).ravel()
+        rows = nlp.lbg < nlp.ubg
+        excess = np.maximum(g[rows] - nlp.ubg[rows], nlp.lbg[rows] - g[rows])
+        return float(np.nan_to_num(excess, nan=np.inf).max(initial=-np.inf))
+
 
 @register(
     "nested_mpc",
@@ -138,7 +155,10 @@ class ClosedLoopMPC:
         Option("horizon_s", "positive number", 0.1, "the MPC's horizon [s]"),
         PASSIVE_INPUT,
         GAMMA,
-        opt.max_outer(15),
+        opt.max_outer(60),
+        # the closed-loop cost is piecewise smooth (each window's QP changes its active set):
+        # its changes below 1e-5 are at the level of the forward differences' error
+        opt.outer_tol(1e-5),
         Option(
             "fd_step",
             "positive number",
@@ -159,6 +179,7 @@ def nested_mpc(
     passive_input: float,
     gamma: float,
     max_outer: int,
+    outer_tol: float,
     fd_step: float,
     qp_solver: str,
 ) -> StrategyResult:
@@ -169,33 +190,51 @@ def nested_mpc(
     loop = ClosedLoopMPC(setup, horizon_s, gamma, qp_solver)
     stats = {"runs": 0, "qps": 0}
 
-    memo: dict[bytes, float] = {}
+    memo: dict[bytes, tuple[float, float]] = {}
 
-    def cost(x: np.ndarray) -> float:
+    def run(x: np.ndarray) -> tuple[float, float]:
+        """The closed-loop cost and constraint margin of a plant (each plant run once)."""
         key = np.asarray(x, float).tobytes()
         if key not in memo:
-            _, f, n = loop.run(dict(zip(setup.plant, map(float, x))))
+            w, f, n = loop.run(dict(zip(setup.plant, map(float, x))))
             stats["runs"] += 1
             stats["qps"] += n
-            memo[key] = f
+            memo[key] = (f, loop.margin(w))
         return memo[key]
 
     lo = np.array([problem.variables[n].lb for n in setup.plant])
     hi = np.array([problem.variables[n].ub for n in setup.plant])
 
-    def gradient(x: np.ndarray) -> np.ndarray:
-        f0 = cost(x)
-        g = np.zeros(x.size)
-        for i in range(x.size):  # forward differences, stepping inside the bounds
+    def derivatives(x: np.ndarray) -> np.ndarray:
+        """Forward differences of (cost, margin) in each plant variable (inside the bounds)."""
+        f0 = np.array(run(x))
+        d = np.zeros((2, x.size))
+        for i in range(x.size):
             dx = fd_step * (hi[i] - lo[i] if np.isfinite(hi[i] - lo[i]) else max(1.0, abs(x[i])))
             dx = dx if x[i] + dx <= hi[i] else -dx
             xi = x.copy()
             xi[i] += dx
-            g[i] = (cost(xi) - f0) / dx
-        return g
+            d[:, i] = (np.array(run(xi)) - f0) / dx
+        return d
+
+    # the closed loop must keep the full problem's constraints (its windows only soften them):
+    # a plant whose loop breaks one does not pass for a better one
+    keeps = {
+        "type": "ineq",
+        "fun": lambda x: np.array([-run(x)[1]]),
+        "jac": lambda x: -derivatives(x)[1:2],
+    }
 
     x0 = np.array([first.design[n] for n in setup.plant])
-    res, design = outer_search(setup, cost, x0, max_outer, 1e-7, gradient=gradient)
+    res, design = outer_search(
+        setup,
+        lambda x: run(x)[0],
+        x0,
+        max_outer,
+        outer_tol,
+        gradient=lambda x: derivatives(x)[0],
+        constraints=[keeps],
+    )
     w, f, _ = loop.run(design)
     # the closed-loop point, evaluated as a Solution of the full NLP (no optimization)
     final = setup.solver.evaluate(w)
@@ -211,8 +250,13 @@ def nested_mpc(
             "qp_solves": stats["qps"],
         },
     ]
-    ok = bool(res.success) or int(res.nit) >= max_outer
-    status = "closed loop evaluated" + ("" if res.success else f" (outer: {res.message})")
-    return StrategyResult(
-        "nested_mpc", final, ok and final.max_violation < 1e-6, status, int(res.nit), 0.0, stages
-    )
+    # success: the outer search converged and the closed loop keeps the constraints
+    violation = final.max_violation
+    if not res.success:
+        status = f"outer: {res.message} ({int(res.nit)} iterations)"
+    elif violation > MAX_VIOLATION:
+        status = f"the closed loop breaks a constraint by {violation:.3g}"
+    else:
+        status = "converged (outer SLSQP; closed loop evaluated)"
+    ok = bool(res.success) and violation <= MAX_VIOLATION
+    return StrategyResult("nested_mpc", final, ok, status, int(res.nit), 0.0, stages)

@@ -82,7 +82,13 @@ def sequential(
     options=(
         PASSIVE_INPUT,
         PLANT_GROUP,
-        Option("max_cycles", "positive integer", 10, "at most this many plant/control cycles"),
+        Option(
+            "max_cycles",
+            "positive integer",
+            30,
+            "at most this many plant/control cycles (alternating converges linearly: 12 on "
+            "thesis.yaml); reaching it is not success",
+        ),
         Option(
             "rel_tol",
             "positive number",
@@ -109,7 +115,7 @@ def iterative(
     stages = [stage]
     sol = _control_only(setup, sol)
     stages.append(stage_summary("control, cycle 1", sol))
-    best = sol
+    best, converged = sol, False
     for cycle in range(2, max_cycles + 1):
         plant = _plant_only(setup, best)
         stages.append(stage_summary(f"plant, cycle {cycle}", plant))
@@ -121,7 +127,10 @@ def iterative(
         if gain >= 0:
             best = ctrl
         if gain <= rel_tol * abs(best.objective):
+            converged = True
             break
     res = _result("iterative", best, stages)
-    res.success = best.success
+    res.success = best.success and converged
+    if best.success and not converged:
+        res.status = f"cycle limit ({max_cycles}) reached before the cost settled"
     return res

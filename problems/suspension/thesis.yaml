@@ -53,9 +53,14 @@ model:
           ours does; the thesis's nested J (2.9030) is 4 % above its simultaneous J, a gap that
           comes from its solvers. nested_qp condenses the inner problem into a QP (2.17)-(2.39)."
         - "nested_mpc: the inner loop is a receding-horizon MPC that sees only the next H of road;
-          the outer search minimizes the closed-loop cost of the full run (Table 2.6)."
+          the outer search minimizes the closed-loop cost of the full run (Table 2.6), with the
+          closed loop keeping the full problem's constraints (its windows soften them). At
+          H = 50 ms a search without that constraint finds J = 3.38, below the thesis's 3.4072,
+          with a loop that breaks the ramp's rattle space by 2.7 cm; kept feasible, J is about
+          5 % above the thesis's."
         - "The iterative strategy (alternating plant-only and control-only solves) is not in the
-          thesis; it stops well above the simultaneous optimum, as coupled problems do."
+          thesis; it settles (a cycle gains less than 1e-4) after 12 cycles, 2 % above the
+          simultaneous optimum, as coupled problems do."
 
 parameters:
   tf: 1.0          # horizon [s] (thesis: 1 s)

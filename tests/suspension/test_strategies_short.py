@@ -18,12 +18,18 @@ def J(outcomes: dict[str, compare.Outcome], label: str) -> float:
 
 
 def test_every_registered_strategy_runs_and_succeeds(short_outcomes):
+    """Every strategy converges, but nested_mpc here stops at its outer iteration cap (one
+    iteration, FAST_OPTIONS), and says so: reaching the cap is not success."""
     assert {oc.run.strategy for oc in short_outcomes.values()} == set(COMPARED)
     assert set(STRATEGIES) - set(COMPARED) == {"continuation"}
     for label, oc in short_outcomes.items():
         assert oc.result is not None, f"{label} raised: {oc.error}"
-        assert oc.result.success, f"{label}: {oc.result.status}"
         assert oc.result.solution.max_violation < 1e-6, label
+        if oc.run.strategy == "nested_mpc":
+            assert not oc.result.success, label
+            assert oc.result.status == "outer: Iteration limit reached (1 iterations)", label
+        else:
+            assert oc.result.success, f"{label}: {oc.result.status}"
 
 
 def test_partial_strategies_improve_on_each_other(short_outcomes):
@@ -43,8 +49,6 @@ def test_sequential_keeps_the_passive_plant(short_outcomes):
 @pytest.mark.parametrize("nested", ["nested", "nested_qp"])
 def test_nested_reaches_the_simultaneous_optimum(short_outcomes, nested):
     """An exactly solved nested problem has the simultaneous optimum (SPEC §1)."""
-    if nested not in short_outcomes:
-        pytest.skip(f"{nested} is not registered")
     Jn, Jsim = J(short_outcomes, nested), J(short_outcomes, "simultaneous")
     assert Jsim <= Jn * (1 + REL)
     assert Jn == pytest.approx(Jsim, rel=5e-3)
@@ -59,8 +63,6 @@ def test_simultaneous_is_best(short_outcomes):
 def test_mpc_improves_with_its_horizon(short_outcomes):
     """J_MPC falls as the horizon grows and stays above the whole-run optimum (here after one
     outer iteration from the passive plant, see suspension_helpers.FAST_OPTIONS)."""
-    if "nested_mpc" not in STRATEGIES:
-        pytest.skip("nested_mpc is not registered")
     hs, costs = zip(*mpc_costs(short_outcomes))
     assert hs == HORIZONS
     assert all(b <= a * (1 + REL) for a, b in zip(costs, costs[1:])), costs

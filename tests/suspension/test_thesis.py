@@ -22,6 +22,17 @@ def J(outcomes, label: str) -> float:
     return oc.result.objective
 
 
+def test_every_strategy_converges(thesis_outcomes):
+    """The flagship comparison ends with exit 0: each strategy converged by its own criterion
+    (nested_mpc: its outer search, with the closed loop keeping the constraints; iterative:
+    the cost settled before its cycle limit), none stopped at an iteration cap."""
+    assert set(thesis_outcomes) == {r.label for r in all_runs(fast=False)}
+    for label, oc in thesis_outcomes.items():
+        assert oc.result is not None, f"{label} raised: {oc.error}"
+        assert oc.result.success, f"{label}: {oc.result.status}"
+        assert oc.result.solution.max_violation < 1e-6, label
+
+
 @pytest.mark.parametrize("strategy", ["passive", "sequential", "simultaneous"])
 def test_within_half_a_percent_of_the_thesis(thesis_outcomes, strategy):
     published = compare.published(load_config(THESIS))["objective"][strategy]
@@ -39,14 +50,11 @@ def test_orderings(thesis_outcomes):
 
 @pytest.mark.parametrize("nested", ["nested", "nested_qp"])
 def test_nested_equals_simultaneous(thesis_outcomes, nested):
-    if nested not in thesis_outcomes:
-        pytest.skip(f"{nested} is not registered")
     assert J(thesis_outcomes, nested) == pytest.approx(J(thesis_outcomes, "simultaneous"), rel=5e-3)
 
 
 def test_mpc_decreasing_in_its_horizon(thesis_outcomes):
     costs = [c for _, c in mpc_costs(thesis_outcomes)]
-    if not costs:
-        pytest.skip("nested_mpc is not registered")
+    assert len(costs) == 3
     assert all(b <= a for a, b in zip(costs, costs[1:])), costs
     assert min(costs) >= J(thesis_outcomes, "simultaneous")
