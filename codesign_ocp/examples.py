@@ -19,6 +19,16 @@ CART_POLE_J = 58.8839  # Kelly (2017) swing-up, as published
 ACTUATOR_SIZING_J = 12.0  # 2 sqrt(12 c) with c = 3
 
 
+def cycloid_final_time(x: float = 10.0, y: float = 5.0, g: float = 9.80665) -> float:
+    """The brachistochrone's exact time from (0, 0) to (x, y) (y down): the cycloid
+    x = R (θ - sin θ), y = R (1 - cos θ) through the end point, t_f = θ_f sqrt(R / g)."""
+    from scipy.optimize import brentq
+
+    theta = brentq(lambda th: th - math.sin(th) - x / y * (1 - math.cos(th)), 1e-3, 2 * math.pi)
+    radius = y / (1 - math.cos(theta))
+    return theta * math.sqrt(radius / g)
+
+
 def brachistochrone(N: int = 100) -> Problem:
     """Minimum time slide from (0, 0) to (10, 5) under gravity (y points down)."""
     p = Problem("brachistochrone")

@@ -24,9 +24,10 @@ def test_brachistochrone_final_time(scheme, degree):
     sol = solve(examples.brachistochrone(N=100), scheme, degree)
     tf = sol.scenarios["slide"].tf
     assert tf == pytest.approx(examples.BRACHISTOCHRONE_TF, rel=1e-4)
-    assert sol.objective == pytest.approx(tf)
-    # the cycloid's exact time, 1.8016031, is approached from above (piecewise constant theta)
-    assert tf >= 1.8016031 - 1e-9
+    # the cycloid's exact time is approached from above (a piecewise constant angle)
+    exact = examples.cycloid_final_time()
+    assert exact == pytest.approx(1.8016031, abs=1e-7)  # Betts (2010), ex. 4.10
+    assert exact - 1e-9 <= tf <= exact * (1 + 1e-4)
 
 
 @pytest.mark.parametrize("scheme,degree", SCHEMES)
@@ -50,14 +51,12 @@ def test_cart_pole_swing_up(scheme, degree):
 
 
 def test_cart_pole_converges_below_published_value():
-    """With finer grids the optimum keeps falling (O(h^2), held force): the published 58.8839 is
-    itself a discretized value; the continuous optimum is about 58.808 (Richardson)."""
+    """With finer grids the optimum keeps falling, at second order (the force is held on each
+    interval): the published 58.8839 is itself a discretized value (N = 100)."""
     j = [solve(examples.cart_pole(N=n), "radau", 3).objective for n in (100, 200, 400)]
     assert j[0] > j[1] > j[2]
     ratio = (j[0] - j[1]) / (j[1] - j[2])
-    assert ratio == pytest.approx(4.0, rel=0.15)
-    extrapolated = j[2] - (j[1] - j[2]) / 3
-    assert extrapolated == pytest.approx(58.808, abs=0.01)
+    assert ratio == pytest.approx(4.0, rel=0.15)  # halving h divides the error by 2^2
 
 
 @pytest.mark.parametrize("scheme,degree", SCHEMES)

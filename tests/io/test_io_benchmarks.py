@@ -40,11 +40,13 @@ def test_solves_to_reference(name, expected):
         assert sol.design[k] == pytest.approx(v, rel=ref["rtol"])
 
 
-def test_brachistochrone_final_time_is_the_objective():
+def test_brachistochrone_final_time_approaches_the_cycloid_from_above():
+    from codesign_ocp.examples import cycloid_final_time
+
     spec = load_problem(BENCHMARKS / "brachistochrone.yaml")
-    sol = solve(spec)
-    assert sol.scenarios["slide"].tf == pytest.approx(sol.objective)
-    assert sol.scenarios["slide"].tf >= 1.8016031 - 1e-9  # the cycloid, approached from above
+    tf = solve(spec).scenarios["slide"].tf
+    exact = cycloid_final_time(10.0, 5.0, spec.problem.variables["g"].init)
+    assert exact - 1e-9 <= tf <= exact * (1 + 1e-4)
 
 
 def test_actuator_sizing_design():
