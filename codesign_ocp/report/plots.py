@@ -25,6 +25,12 @@ if TYPE_CHECKING:
 Trajectory = Mapping[str, object]
 MAX_PANELS = 36
 SPY_PIXELS = 1000
+#: a block narrower than this fraction of its axis is drawn with thick marks (spy_figure)
+NARROW = 0.01
+#: margin around a spy plot, as a fraction of each axis
+EDGE = 0.008
+#: colour of the marks of narrow blocks
+WIDE = "tab:orange"
 
 
 def _figure(width: float, height: float) -> Figure:
@@ -160,7 +166,31 @@ def spy(
     title: str,
 ) -> Path:
     """The pattern as an image (one pixel per cell up to 1000 x 1000, binned beyond) with the
-    block boundaries drawn and the blocks named on the axes."""
+    block boundaries drawn and the blocks named on the axes; narrow blocks (design variables,
+    a free final time, boundary and design constraints) are drawn wide, see `spy_figure`."""
+    return save(spy_figure(pattern, row_blocks, col_blocks, title), path)
+
+
+def _runs(idx: np.ndarray) -> list[tuple[int, int]]:
+    """Contiguous runs [a, b] of sorted unique integers."""
+    if idx.size == 0:
+        return []
+    cut = np.nonzero(np.diff(idx) > 1)[0]
+    starts = np.r_[idx[0], idx[cut + 1]]
+    ends = np.r_[idx[cut], idx[-1]]
+    return list(zip(starts.tolist(), ends.tolist()))
+
+
+def spy_figure(
+    pattern: Pattern,
+    row_blocks: Sequence[tuple[str, int, int]],
+    col_blocks: Sequence[tuple[str, int, int]],
+    title: str,
+) -> Figure:
+    """The figure of `spy`. A block narrower than NARROW of its axis (one design column beside
+    thousands of states, a dense final-time column) would be a pixel wide or less, under the
+    frame or a block boundary: its entries are drawn as thick orange marks instead, inside a
+    margin kept free at the edges."""
     m, n = pattern.shape
     R, C = max(min(m, SPY_PIXELS), 1), max(min(n, SPY_PIXELS), 1)
     img = np.zeros(R * C, bool)
@@ -187,6 +217,18 @@ def spy(
         ax.axhline(a, color="tab:red", lw=0.6)
     for _, a, _ in cols[1:]:
         ax.axvline(a, color="tab:blue", lw=0.6)
+    for _, a, b in cols:  # narrow column blocks: each column's entries as thick vertical marks
+        if b - a < NARROW * n:
+            for j in range(a, b):
+                binned = np.unique(pattern.rows[pattern.cols == j] * R // max(m, 1))
+                for r0, r1 in _runs(binned):
+                    ax.vlines(j + 0.5, r0 * m / R, (r1 + 1) * m / R, colors=WIDE, lw=3, zorder=4)
+    for _, a, b in rows:  # narrow row blocks likewise, horizontal
+        if b - a < NARROW * m:
+            for i in range(a, b):
+                binned = np.unique(pattern.cols[pattern.rows == i] * C // max(n, 1))
+                for c0, c1 in _runs(binned):
+                    ax.hlines(i + 0.5, c0 * n / C, (c1 + 1) * n / C, colors=WIDE, lw=3, zorder=4)
     if rows:
         ax.set_yticks(
             _label_positions([(a + b) / 2 for _, a, b in rows], m), [r[0] for r in rows], fontsize=7
@@ -199,7 +241,8 @@ def spy(
             rotation=90,
         )
     ax.xaxis.tick_top()
-    ax.set_xlim(0, n)
-    ax.set_ylim(m, 0)
+    pad_x, pad_y = EDGE * n, EDGE * m  # the first and last columns and rows off the frame
+    ax.set_xlim(-pad_x, n + pad_x)
+    ax.set_ylim(m + pad_y, -pad_y)
     ax.set_title(f"{title}: {m} x {n}, nnz {pattern.nnz}", fontsize=10)
-    return save(fig, path)
+    return fig

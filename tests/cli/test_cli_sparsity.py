@@ -127,3 +127,32 @@ def test_counts_agree_across_commands(workdir, capsys):
     assert checked == {k: sizes[k] for k in checked}
     assert main(["solve", *args, "--quiet"]) == 0
     assert summary(workdir / "runs" / "cart_pole")["nlp"] == checked
+
+
+def test_spy_plots_show_the_dense_design_and_final_time_columns():
+    """One design column and one final-time column beside 27 000 others were a pixel wide or
+    less, under the frame: drawn wide, they fill the height of the picture."""
+    import numpy as np
+    from matplotlib.colors import to_rgb
+
+    from codesign_ocp import examples
+    from codesign_ocp.nlp import TranscribedNLP
+    from codesign_ocp.report import plots
+    from codesign_ocp.report.sparsity import SparsityReport
+
+    p = examples.actuator_sizing(N=3000)
+    sc = p.scenarios[0]
+    sc.free_tf, sc.tf_bounds = True, (0.5, 2.0)
+    rep = SparsityReport.from_nlp(TranscribedNLP(p, "radau", 3))
+    fig = plots.spy_figure(rep.jacobian, rep.constraints.blocks, rep.variables.blocks, "J")
+    fig.canvas.draw()
+    rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3] / 255.0
+    ax = fig.axes[0]
+    height = rgb.shape[0]
+    m = rep.jacobian.shape[0]
+    for column in (0, 1):  # the design variable b, the final time
+        x, y_top = ax.transData.transform((column + 0.5, 0.0))
+        _, y_bottom = ax.transData.transform((column + 0.5, m))
+        strip = rgb[int(height - y_top) + 2 : int(height - y_bottom) - 2, int(round(x))]
+        wide = np.all(np.abs(strip - to_rgb(plots.WIDE)) < 0.15, axis=1)
+        assert wide.mean() > 0.9, (column, wide.mean())
