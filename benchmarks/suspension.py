@@ -1,6 +1,9 @@
-"""Time of every co-design strategy on thesis.yaml, beside a single-shooting fmincon-style baseline.
+"""Time of every co-design strategy on thesis.yaml, beside single-shooting baselines.
 
-The baseline is the simultaneous problem written as a MATLAB user of fmincon would: SLSQP (an
+The fair baseline (`exact`) is single shooting as a competent user would write it today: the
+same RK4 simulation, cost and constraints as below, as a CasADi graph, with exact gradients by
+automatic differentiation through the integrator, solved by the same SLSQP from the same start.
+The older ones are the simultaneous problem written as a MATLAB user of fmincon would: SLSQP (an
 active-set SQP, like fmincon's `sqp`) over the 7 plant variables and the 200 held inputs, each
 evaluation simulating both roads with a fixed-step RK4 at 1000 Hz (u held over 10 steps, the
 road velocity from its cubic spline at the RK4 sub-steps), the cost by the trapezoidal rule on
@@ -47,6 +50,9 @@ from codesign_ocp.strategies import COMPARED
 ROOT = Path(__file__).resolve().parents[1]
 THESIS = ROOT / "problems" / "suspension" / "thesis.yaml"
 RESULTS = ROOT / "benchmarks" / "results" / "suspension.json"
+#: the single-shooting baselines: forward differences one simulation at a time (fmincon's
+#: default), the same batched in numpy, and exact gradients by CasADi's AD (a fair baseline)
+BASELINES = ("unbatched", "batched", "exact")
 FD_STEP = float(np.sqrt(np.finfo(float).eps))  # fmincon's forward-difference step
 C = q.DEFAULT_CONSTANTS
 XI3_SCALE = 0.05  # ξ3 limits are compared in units of a typical stroke (as the NLP does)
@@ -211,6 +217,100 @@ class ShootingBaseline:
         }
 
 
+class ExactShootingBaseline(ShootingBaseline):
+    """The same single shooting (the same RK4, cost, constraints, scaling, start and SLSQP) as
+    a competent user would write it today: the simulation as a CasADi graph (each road's RK4
+    steps one mapaccum of one SX step), its exact gradient and constraint Jacobian by automatic
+    differentiation through the integrator instead of 208 simulations per gradient. What is
+    left of the baseline's time is the shooting method itself, not Python."""
+
+    def __init__(self, *args, **kw) -> None:
+        import casadi as ca
+
+        super().__init__(*args, **kw)
+        t = time.perf_counter()
+        z = ca.MX.sym("z", self.n)
+        zx = ca.SX.sym("zx", 7)
+        xp = [self.lo[i] + zx[i] * (self.hi[i] - self.lo[i]) for i in range(7)]
+        der = q.derived(xp, C)
+        ks, cs = der["ks"], der["cs"]
+        limits = q.state_constraint_bounds(xp, C)
+        g = q.plant_constraints(xp, C)
+        scale = {
+            "g3_buckling": C.L0max,
+            "g4_free_length": C.L0max,
+            "g5_outer_diameter": C.DoMax,
+            "g6_spring_damper_interference": C.DoMax,
+            "g8_damper_stroke": C.L0max,
+            "g9_damper_length": C.L0max,
+        }
+        plant = ca.Function(
+            "plant",
+            [zx],
+            [ks, cs, ca.vertcat(*[-g[n] / scale.get(n, 1.0) for n in g]), *limits.values()],
+        )
+        # one RK4 step: x, its input and the road velocity at the step's ends and middle
+        x, u, zk, zm, z1 = (
+            ca.SX.sym(n, d) for n, d in (("x", 4), ("u", 1), ("zk", 1), ("zm", 1), ("z1", 1))
+        )
+        ksym, csym = ca.SX.sym("ks"), ca.SX.sym("cs")
+        k1 = q.dynamics(x, u, zk, ksym, csym, C)
+        k2 = q.dynamics(x + 0.5 * self.h * k1, u, zm, ksym, csym, C)
+        k3 = q.dynamics(x + 0.5 * self.h * k2, u, zm, ksym, csym, C)
+        k4 = q.dynamics(x + self.h * k3, u, z1, ksym, csym, C)
+        xn = x + self.h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        step = ca.Function("rk4", [x, ca.vertcat(u, zk, zm, z1, ksym, csym)], [xn, k1[3]])
+        sim = step.mapaccum("sim", self.N)
+        out = plant(z[:7])
+        ks_, cs_, gplant = out[0], out[1], out[2]
+        lim = dict(zip(limits, out[3:]))
+        J, cons = 0, [gplant]
+        for i, road in enumerate(self.roads):
+            U = self.u_max * z[7 + i * self.nu : 7 + (i + 1) * self.nu]
+            u_steps = ca.reshape(ca.repmat(U, 1, self.hold).T, 1, self.nu * self.hold)[:, : self.N]
+            zt = self.z0[road.name]
+            data = ca.vertcat(
+                u_steps,
+                ca.DM(zt[:-1]).T,
+                ca.DM(self.z0_mid[road.name]).T,
+                ca.DM(zt[1:]).T,
+                ca.repmat(ks_, 1, self.N),
+                ca.repmat(cs_, 1, self.N),
+            )
+            Xn, acc = sim(ca.DM.zeros(4), data)
+            X = ca.horzcat(ca.DM.zeros(4), Xn)
+            last = q.dynamics(Xn[:, -1], u_steps[-1], zt[-1], ks_, cs_, C)[3]
+            acc = ca.horzcat(acc, last)
+            u_nodes = ca.horzcat(u_steps, u_steps[-1])
+            L = C.r1 * X[0, :] ** 2 + C.r2 * acc**2 + C.r3 * u_nodes**2
+            J = J + road.weight * self.h * (ca.sum2(L) - 0.5 * (L[0] + L[-1]))
+            for n in XI3_LIMITS[road.kind]:
+                cons.append((lim[n] - ca.mmax(X[2, :])) / XI3_SCALE)
+            dv = ca.mmax(ca.fabs(X[3, :] - X[1, :]))
+            for n in DAMPER_LIMITS:
+                cons.append(1.0 - dv / lim[n])
+        cons = ca.vertcat(*cons)
+        self._f = ca.Function("J", [z], [J, ca.gradient(J, z)])
+        self._c = ca.Function("c", [z], [cons, ca.jacobian(cons, z)])
+        self.time_build_s = time.perf_counter() - t
+
+    def evaluate(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        Z = np.atleast_2d(Z)
+        self.evaluations += Z.shape[0]
+        J = np.array([float(self._f(zi)[0]) for zi in Z])
+        c = np.vstack([np.array(self._c(zi)[0]).ravel() for zi in Z])
+        return J, c
+
+    def _gradient(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = z.tobytes()
+        if key not in self._grads:
+            self.gradients += 1
+            self._grads = {key: (np.array(self._f(z)[1]).ravel(), np.array(self._c(z)[1]))}
+        return self._grads[key]
+
+    gradients = 0
+
+
 def strategy_times(spec, labels: list[str] | None) -> dict:
     pub = compare.published(spec.config)
     runs = (
@@ -262,6 +362,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline-max-s", type=float, default=1800.0)
     ap.add_argument("--unbatched-max-s", type=float, default=900.0)
     ap.add_argument("--skip-baseline", action="store_true")
+    ap.add_argument(
+        "--baselines",
+        nargs="+",
+        choices=BASELINES,
+        default=list(BASELINES),
+        help="which single-shooting baselines to run (default: all)",
+    )
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument(
         "--markdown-only",
@@ -310,9 +417,14 @@ def main(argv: list[str] | None = None) -> int:
         from codesign_ocp.models.suspension_problem import config_from_file
 
         cfg = config_from_file(spec.config)
-        modes = {"unbatched": (False, args.unbatched_max_s), "batched": (True, args.baseline_max_s)}
-        for mode, (batched, max_s) in modes.items():
-            base = ShootingBaseline(cfg.roads, cfg.tf, cfg.rate_hz, cfg.hold, cfg.u_max, batched)
+        modes = {
+            "unbatched": (ShootingBaseline, False, args.unbatched_max_s),
+            "batched": (ShootingBaseline, True, args.baseline_max_s),
+            "exact": (ExactShootingBaseline, True, args.baseline_max_s),
+        }
+        for mode in args.baselines:
+            cls, batched, max_s = modes[mode]
+            base = cls(cfg.roads, cfg.tf, cfg.rate_hz, cfg.hold, cfg.u_max, batched)
             entry, z = run_baseline(base, spec, cfg, args.baseline_maxiter, max_s, mode)
             result[f"baseline_{mode}"] = entry
             if sim and sim["solution"] is not None:
@@ -363,12 +475,23 @@ def run_baseline(base: ShootingBaseline, spec, cfg, maxiter: int, max_s: float, 
     entry = {k: v for k, v in b.items() if k not in ("z", "history")}
     entry["time_per_single_simulation_s"] = per_sim
     entry["history"] = b["history"][:: max(1, len(b["history"]) // 50)]
-    entry["method"] = (
-        "scipy SLSQP, fixed-step RK4 at the grid rate, forward differences "
-        "(step sqrt(eps) max(|z|, 1)), state constraints as maxima over the "
-        "samples, start: mid-range plant, zero inputs; gradient simulations "
-        + ("batched in numpy" if base.batched else "one at a time")
+    common = (
+        "scipy SLSQP, fixed-step RK4 at the grid rate, state constraints as maxima over the "
+        "samples, start: mid-range plant, zero inputs; "
     )
+    if isinstance(base, ExactShootingBaseline):
+        entry["time_build_s"] = base.time_build_s
+        entry["gradients"] = base.gradients
+        entry["method"] = common + (
+            "the simulation a CasADi graph (one mapaccum of an SX RK4 step per road), exact "
+            "gradient and constraint Jacobian by automatic differentiation through it"
+        )
+    else:
+        entry["time_build_s"] = 0.0
+        entry["method"] = common + (
+            "forward differences (step sqrt(eps) max(|z|, 1)), gradient simulations "
+            + ("batched in numpy" if base.batched else "one at a time")
+        )
     xpb = base.lo + b["z"][:7] * (base.hi - base.lo)
     entry["design"] = dict(zip(q.PLANT_NAMES, map(float, xpb)))
     dq = q.derived(xpb, C)
@@ -390,9 +513,11 @@ def ratios(base: ShootingBaseline, entry: dict, sim: dict, result: dict) -> dict
         "objective and constraints",
     }
     gap = entry["J"] - float(Js[0])
+    total = entry["time_s"] + entry.get("time_build_s", 0.0)
     out = {
-        "baseline_time_over_simultaneous_time": entry["time_s"] / sim["time_s"],
-        "baseline_time_over_simultaneous_solve_time": entry["time_s"] / sim["solve_time_s"],
+        "baseline_time_over_simultaneous_time": total / sim["time_s"],
+        "baseline_time_over_simultaneous_solve_time": total / sim["solve_time_s"],
+        "baseline_solve_time_over_simultaneous_solve_time": entry["time_s"] / sim["solve_time_s"],
         "J_baseline_minus_J_simultaneous_rk4": gap,
         "simultaneous_J_equal_or_better": gap >= -1e-6 * abs(float(Js[0])),
         "is_lower_bound": bool(entry["stopped_by_time_budget"] and gap > 0),
@@ -438,19 +563,28 @@ def markdown(r: dict) -> str:
             f" s, solve {s['solve_time_s']:.2f} s).",
         ]
     rk4 = r.get("simultaneous_in_baseline_objective")
-    for mode in ("unbatched", "batched"):
+    titles = {
+        "unbatched": "fmincon-style single-shooting baseline, unbatched",
+        "batched": "fmincon-style single-shooting baseline, batched",
+        "exact": "single shooting with exact gradients (CasADi AD), the fair baseline",
+    }
+    for mode in BASELINES:
         b, q_ = r.get(f"baseline_{mode}"), r.get(f"ratio_{mode}")
         if not b:
             continue
+        build = b.get("time_build_s") or 0.0
         lines += [
             "",
-            f"## fmincon-style single-shooting baseline, {mode}",
+            f"## {titles[mode]}",
             "",
             f"{b['method']}.",
             "",
             f"- J = {b['J']:.6g} (max violation {b['max_violation']:.1e}) after "
-            f"{b['iterations']} SLSQP iterations and {b['simulations']} simulations, "
-            f"{b['time_s']:.0f} s: {b['status']}",
+            f"{b['iterations']} SLSQP iterations and {b['simulations']} simulations"
+            + (f" and {b['gradients']} exact gradients" if b.get("gradients") else "")
+            + f", {b['time_s']:.1f} s"
+            + (f" (and {build:.1f} s to build the CasADi graph)" if build else "")
+            + f": {b['status']}",
         ]
         if q_ and rk4:
             kind = "at least " if q_["is_lower_bound"] else ""
@@ -459,8 +593,15 @@ def markdown(r: dict) -> str:
                 f"J = {rk4['J']:.6g}; baseline minus ours: "
                 f"{q_['J_baseline_minus_J_simultaneous_rk4']:+.2e}",
                 f"- time ratio baseline / simultaneous: {kind}"
-                f"{q_['baseline_time_over_simultaneous_time']:.0f}x (against the solve "
-                f"alone: {kind}{q_['baseline_time_over_simultaneous_solve_time']:.0f}x)",
+                f"{q_['baseline_time_over_simultaneous_time']:.1f}x (against the solve "
+                f"alone: {kind}{q_['baseline_time_over_simultaneous_solve_time']:.1f}x"
+                + (
+                    f"; solve against solve: "
+                    f"{q_['baseline_solve_time_over_simultaneous_solve_time']:.1f}x"
+                    if build and "baseline_solve_time_over_simultaneous_solve_time" in q_
+                    else ""
+                )
+                + ")",
             ]
     return "\n".join(lines) + "\n"
 

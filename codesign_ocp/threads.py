@@ -27,5 +27,5 @@ register(_CasadiOpenBLAS)
 
 def one_thread() -> AbstractContextManager:
     """A block in which BLAS and OpenMP run on one thread (restored after)."""
-    ca.load_nlpsol("ipopt")  # IPOPT and CasADi's OpenBLAS loaded now: the limit reaches them
+    ca.has_nlpsol("ipopt")  # loads IPOPT and CasADi's OpenBLAS now: the limit reaches them
     return threadpool_limits(limits=1)
