@@ -65,12 +65,6 @@ class ScenarioLayout:
     Xc: slice
     U: list[slice]
     n_blocks: list[int]
-    defects: slice
-    path: slice
-    boundary: slice
-    path_names: list[str]
-    boundary_names: list[str]
-    fractions: np.ndarray  # interval widths / (tf - t0)
     cum: np.ndarray  # grid points as fractions of the horizon, N + 1
 
     @property
@@ -346,7 +340,7 @@ class TranscribedNLP:
         )
         dscale = np.tile(self.x_scale, (nc + 1) * N)
         t_def = grid[:-1, None] + np.diff(grid)[:, None] * tr.defect_taus[None, :]
-        d_sl = G.add(
+        G.add(
             ca.vec(defect) / ca.DM(dscale),
             0.0,
             0.0,
@@ -360,7 +354,6 @@ class TranscribedNLP:
 
         # path constraints at the grid points (and interior points if asked)
         path = [c for c in pb.constraints if c.kind == "path" and c.applies(sc.name)]
-        p_start = len(G.table)
         if path:
             fp = ca.Function("path", self._model_args, [ca.vertcat(*[c.expr for c in path])])
             node_u = U[:, np.minimum(np.arange(N + 1), N - 1).tolist()]
@@ -374,16 +367,13 @@ class TranscribedNLP:
                     Xcp, uc, D, Ps, W[:, n_int + N + 1 :], sc.t0 + (T - sc.t0) * ca.DM(t_rel).T
                 )
                 G.add_constraints(val, path, "path", sc.name, t_int)
-        p_sl = slice(p_start, len(G.table))
 
         # boundary constraints and Mayer terms
         x0, xf = Xp[:, 0], Xp[:, N]
         bnd = [c for c in pb.constraints if c.kind == "boundary" and c.applies(sc.name)]
-        b_start = len(G.table)
         if bnd:
             fb = ca.Function("boundary", self._end_args, [ca.vertcat(*[c.expr for c in bnd])])
             G.add_constraints(fb(x0, xf, D, Ps, T), bnd, "boundary", sc.name)
-        b_sl = slice(b_start, len(G.table))
 
         # cost terms of this scenario (term weight applied, scenario weight not)
         qsum = ca.sum2(quad) if self.lagrange_terms else ca.MX(0, 1)
@@ -394,22 +384,7 @@ class TranscribedNLP:
         for c in self.mayer_terms:
             fm = ca.Function("mayer", self._end_args, [c.expr])
             terms.append(c.weight * fm(x0, xf, D, Ps, T) if c.applies(sc.name) else ca.MX(0))
-        lay = ScenarioLayout(
-            sc,
-            si,
-            tf_sl,
-            x_sl,
-            xc_sl,
-            u_sls,
-            n_blocks,
-            d_sl,
-            p_sl,
-            b_sl,
-            [c.name for c in path],
-            [c.name for c in bnd],
-            frac,
-            cum,
-        )
+        lay = ScenarioLayout(sc, si, tf_sl, x_sl, xc_sl, u_sls, n_blocks, cum)
         return lay, ca.vertcat(*terms)
 
     def _state_bounds(self, sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
