@@ -118,6 +118,11 @@ def _expr(value: Any) -> str | float:
         raise _fault("must be an expression, got an empty string")
     if isinstance(value, float) and not math.isfinite(value):
         raise _fault(f"must be a finite number, got {show(value)}")
+    if isinstance(value, int):
+        try:
+            return float(value)  # `x: 0` in dynamics; an int is not what the schema stores
+        except OverflowError:
+            raise _fault(f"the number {show(value)} is too large") from None
     return value
 
 

@@ -137,6 +137,17 @@ def test_a_data_table_shorter_than_the_horizon_needs_extrapolate_hold(tmp_path):
         )
 
 
+def test_a_whole_number_as_an_expression_loads_without_warnings(tmp_path):
+    """`dynamics: {x: 0}` made pydantic warn while writing the resolved configuration."""
+    import warnings
+
+    text = SMALL.replace("x: u", "x: 0").replace("final: {x: 1}", "final: {}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        config = load_config(write(tmp_path, text))
+    assert config["dynamics"] == {"x": 0.0}
+
+
 def test_model_component(tmp_path):
     """A registered component builds the Problem; the file adds a cost and the scenarios."""
     seen = {}
