@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager, nullcontext, redirect_stdout
+from contextlib import contextmanager, nullcontext
 from typing import Any
 
 import casadi as ca
@@ -203,13 +204,18 @@ def linear_solver_available(name: str) -> bool:
     forked process (a missing solver makes IPOPT return Invalid_Option only at solve time,
     and loading some missing HSL solvers crashes the process: ma97 here)."""
     if name not in _AVAILABLE:
-        import multiprocessing as mp
-
-        proc = mp.get_context("fork").Process(target=_probe_linear_solver, args=(str(name),))
-        with open(os.devnull, "w") as null, redirect_stdout(null):
-            proc.start()
-            proc.join()
-        _AVAILABLE[name] = proc.exitcode == 0
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()  # (not multiprocessing: this also works in a daemonic worker)
+        if pid == 0:
+            try:
+                null = os.open(os.devnull, os.O_WRONLY)  # IPOPT's messages about the option
+                os.dup2(null, 1)
+                _probe_linear_solver(str(name))
+            finally:
+                os._exit(1)
+        _, status = os.waitpid(pid, 0)
+        _AVAILABLE[name] = os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
     return _AVAILABLE[name]
 
 

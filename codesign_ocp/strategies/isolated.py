@@ -17,7 +17,11 @@ from __future__ import annotations
 
 import dataclasses
 import multiprocessing as mp
+import os
+import pickle
+import select
 import signal
+import sys
 import time
 import traceback
 from collections.abc import Callable, Iterator, Mapping
@@ -98,20 +102,34 @@ class IterateBuffer:
 
 
 def _child(
-    send: Any, stop: Any, buffer: IterateBuffer, limit_s: float | None, job: Callable[[], Any]
+    wfd: int, stop: Any, buffer: IterateBuffer, limit_s: float | None, job: Callable[[], Any]
 ) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    STOP.shared, STOP.sink, STOP.limit_s = stop, buffer.write, limit_s
+    """The forked child: run the job, pickle what it gave into the pipe, exit (never returns)."""
+    code = 0
     try:
-        out: tuple = ("ok", job())
-    except BaseException as e:  # noqa: BLE001 (everything goes back to the parent)
-        out = ("error", e, traceback.format_exc())
-    try:
-        send.send(out)
-    except Exception:  # an exception that does not pickle: its text, as a bug
-        send.send(("error", None, out[-1] if out[0] == "error" else traceback.format_exc()))
-    send.close()
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        STOP.shared, STOP.sink, STOP.limit_s = stop, buffer.write, limit_s
+        try:
+            out: tuple = ("ok", job())
+        except BaseException as e:  # noqa: BLE001 (everything goes back to the parent)
+            out = ("error", e, traceback.format_exc())
+        try:
+            data = pickle.dumps(out, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception:  # an exception that does not pickle: its text, as a bug
+            text = out[-1] if out[0] == "error" else traceback.format_exc()
+            data = pickle.dumps(("error", None, text))
+        with os.fdopen(wfd, "wb") as fh:
+            fh.write(data)
+    except BaseException:  # noqa: BLE001 (the parent sees a child without a result)
+        code = 1
+    finally:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except Exception:  # noqa: BLE001
+                pass
+        os._exit(code)
 
 
 def run_in_child(
@@ -121,50 +139,62 @@ def run_in_child(
     grace_s: float = GRACE_S,
     meanwhile: Callable[[], AbstractContextManager] | None = None,
 ) -> tuple[tuple | None, tuple | None, str | None]:
-    """Run `job()` in a forked child; returns (the child's message or None if it was killed,
-    the last iterate of `nlp`'s size or None, the stop reason or None). `meanwhile()`: a
+    """Run `job()` in a forked child; returns (the child's message or None if it was killed or
+    died, the last iterate of `nlp`'s size or None, the stop reason or None). `meanwhile()`: a
     context the parent holds while the child runs (entered after the fork, so that no thread
-    of the parent is forked).
+    of the parent is forked). A plain `os.fork`, not multiprocessing: it also works from a
+    daemonic process (a worker of a pool, of a study engine).
 
     The message is ("ok", value) or ("error", exception or None, traceback text)."""
-    ctx = mp.get_context("fork")
+    ctx = mp.get_context("fork")  # shared memory that a fork shares
     stop = ctx.RawValue("i", 0)
     buffer = IterateBuffer(ctx, nlp)
-    recv, send = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child, args=(send, stop, buffer, time_limit_s, job), daemon=True)
     deadline = None if time_limit_s is None else time.monotonic() + float(time_limit_s)
-    reason, asked_at, message = None, None, None
+    reason, asked_at, chunks, ended = None, None, [], False
     with counting_sigint() as sigint:
-        proc.start()
-        send.close()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        rfd, wfd = os.pipe()
+        pid = os.fork()
+        if pid == 0:
+            os.close(rfd)
+            _child(wfd, stop, buffer, time_limit_s, job)
+        os.close(wfd)
         try:
             with (meanwhile or nullcontext)():
                 while True:
-                    if recv.poll(_POLL_S):
-                        try:
-                            message = recv.recv()
-                        except EOFError:  # the child died without sending
-                            message = None
-                        break
+                    if select.select([rfd], [], [], _POLL_S)[0]:
+                        chunk = os.read(rfd, 1 << 20)
+                        if not chunk:  # the child closed the pipe: it sent all it will send
+                            ended = True
+                            break
+                        chunks.append(chunk)
+                        continue
                     now = time.monotonic()
                     if reason is None and sigint.count:
                         reason, stop.value, asked_at = INTERRUPTED, 1, now
                     elif reason is None and deadline is not None and now >= deadline:
                         reason, stop.value, asked_at = time_limit_reason(time_limit_s), 2, now
-                    if not proc.is_alive() and not recv.poll(0):
-                        break
                     if asked_at is not None and now - asked_at > grace_s:
                         break  # stuck (inside a factorization, say): killed below
-                if message is not None:
-                    proc.join(timeout=5.0)  # it exits by itself after sending
-                if proc.is_alive():
-                    proc.kill()
-                proc.join()
+            if not ended:
+                os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+        except BaseException:  # SIGTERM, say: the child goes too
+            try:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+            except (ChildProcessError, ProcessLookupError):
+                pass
+            raise
         finally:
-            if proc.is_alive():  # an exception here (SIGTERM): the child goes too
-                proc.kill()
-                proc.join()
-            recv.close()
+            os.close(rfd)
+    message = None
+    if ended and chunks:
+        try:
+            message = pickle.loads(b"".join(chunks))
+        except Exception:  # noqa: BLE001 (cut short: the child died while writing)
+            message = None
     return message, buffer.read(), reason
 
 
