@@ -88,12 +88,6 @@ class ScenarioLayout:
     Xc: slice
     U: list[slice]
     n_blocks: list[int]
-    defects: slice
-    path: slice
-    boundary: slice
-    path_names: list[str]
-    boundary_names: list[str]
-    fractions: np.ndarray  # interval widths / (tf - t0)
     cum: np.ndarray  # grid points as fractions of the horizon, N + 1
     Z: slice  # algebraics, nz x points.n
     algebraic: slice  # algebraic equations, nz x points.n
@@ -462,7 +456,7 @@ class TranscribedNLP:
         )
         dscale = np.tile(self.x_scale, (nc + 1) * N)
         t_def = grid[:-1, None] + np.diff(grid)[:, None] * tr.defect_taus[None, :]
-        d_sl = G.add(
+        G.add(
             ca.vec(defect) / ca.DM(dscale),
             0.0,
             0.0,
@@ -503,7 +497,6 @@ class TranscribedNLP:
 
         # path constraints at the grid points (and interior points if asked)
         path = [c for c in pb.constraints if c.kind == "path" and c.applies(sc.name)]
-        p_start = len(G.table)
         if path:
             fp = ca.Function("path", self._model_args, [ca.vertcat(*[c.expr for c in path])])
             t_nodes = sc.t0 + (T - sc.t0) * ca.DM(cum).T
@@ -528,7 +521,6 @@ class TranscribedNLP:
                     sc.t0 + (T - sc.t0) * ca.DM(t_rel).T,
                 )
                 G.add_constraints(val, path, "path", sc.name, t_int)
-        p_sl = slice(p_start, len(G.table))
 
         # rate bounds |du/dt| <= r at the nodes of each interval (linear: its slope); node
         # values that are not shared at the interval ends (Radau, Legendre) are then also made
@@ -573,11 +565,9 @@ class TranscribedNLP:
         x0 = ca.vertcat(Xp[:, 0], Zp[:, int(pts.grid_cols[0])])
         xf = ca.vertcat(Xp[:, N], Zp[:, int(pts.grid_cols[N])])
         bnd = [c for c in pb.constraints if c.kind == "boundary" and c.applies(sc.name)]
-        b_start = len(G.table)
         if bnd:
             fb = ca.Function("boundary", self._end_args, [ca.vertcat(*[c.expr for c in bnd])])
             G.add_constraints(fb(x0, xf, D, Ps, T), bnd, "boundary", sc.name)
-        b_sl = slice(b_start, len(G.table))
 
         # cost terms of this scenario (term weight applied, scenario weight not)
         qsum = ca.sum2(quad) if self.lagrange_terms else ca.MX(0, 1)
@@ -596,12 +586,6 @@ class TranscribedNLP:
             xc_sl,
             u_sls,
             n_blocks,
-            d_sl,
-            p_sl,
-            b_sl,
-            [c.name for c in path],
-            [c.name for c in bnd],
-            frac,
             cum,
             Z=z_sl,
             algebraic=a_sl,
@@ -976,7 +960,8 @@ class TranscribedNLP:
         if source is not None and hasattr(source, "guess_source"):
             source = source.guess_source()
         source = source or {}
-        design = np.array([v.init for v in self.designs], float)
+        start = self.problem.initial_design()
+        design = np.array([start[v.name] for v in self.designs], float)
         extra_design = source.get("__design__", {}) if isinstance(source, dict) else {}
         for i, v in enumerate(self.designs):
             if v.name in extra_design:

@@ -9,10 +9,13 @@ boundary and design constraints, and named Lagrange and Mayer cost terms. A `Sce
 
 from __future__ import annotations
 
+import difflib
+import keyword
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, Protocol
 
 import casadi as ca
 import numpy as np
@@ -20,6 +23,8 @@ import numpy as np
 from .errors import ProblemError
 
 INF = math.inf
+#: the default lower bound of a free final time: t0 + MIN_HORIZON * (tf guess - t0)
+MIN_HORIZON = 1e-6
 
 #: which kinds of declared names each per-scenario mapping may hold
 SCENARIO_KEY_KINDS: tuple[tuple[str, tuple[str, ...]], ...] = (
@@ -109,11 +114,55 @@ class Constraint:
 DataSource = Callable[[np.ndarray], np.ndarray] | tuple[Sequence[float], Sequence[float]] | float
 
 
+class DesignSearch(Protocol):
+    """A model's own cheap search of the design (a single shooting on a reduced model, say).
+
+    Called with the NLP parameter values; returns {"design": {name: value}} and optionally
+    "x0" ({state: value}, the start of a simulation at that design), "guess" ({scenario:
+    {variable: (t, values)}}, its trajectory) and "stage" (its record: stage, status, success,
+    objective, iterations)."""
+
+    def __call__(self, parameters: dict[str, float]) -> dict: ...
+
+
+class Validation(Protocol):
+    """A model's own check of a design (a re-simulation with a finer model, say): returns a
+    record, e.g. {"cost": float, ...}, stored beside the result."""
+
+    def __call__(self, design: dict[str, float]) -> dict: ...
+
+
+class ModelSimulation(Protocol):
+    """A model's own simulation of a design (None: the initial design) on a named case (None:
+    its default cases), drawing its figures into `folder`; returns {"records": {case: record},
+    "trajectories": ..., "design": ...}, each record with `completed` and `message`."""
+
+    def __call__(self, design: dict[str, float] | None, case: str | None, folder: Path) -> dict: ...
+
+
+@dataclass
+class Extensions:
+    """The extension points a model component may fill on its Problem (each optional; a
+    problem without them is solved the same way, without that step).
+
+    design_search: used by the continuation strategy with `design_search: hook`, which then
+    starts from the design found instead of the initial design; validation: run by the
+    continuation strategy on its final design (`validate: true`), stored as `validation` in
+    the result; simulation: run by `codesign simulate` instead of the generic simulation of
+    every scenario (the model's own cases, e.g. its finer validation model on a named flight)."""
+
+    design_search: DesignSearch | None = None
+    validation: Validation | None = None
+    simulation: ModelSimulation | None = None
+
+
 @dataclass
 class Scenario:
     """One case of the problem: horizon, grid, data, weight and per-case overrides.
 
-    `tf` is the final time, or the initial guess of it when `free_tf` is set. `mesh` gives the
+    `tf` is the final time, or the initial guess of it when `free_tf` is set; a free final time
+    stays within `tf_bounds`, whose lower bound must lie after `t0` (default: (t0 + 1e-6 (tf -
+    t0), inf): the horizon cannot shrink to nothing or turn negative). `mesh` gives the
     relative widths of the N intervals (normalized internally); uniform when omitted. `data` maps
     each declared data input to a callable of time, a table (t, values) or a constant.
     `initial` / `final` fix states at the ends; `guess` gives initial values by name (scalar, table
@@ -125,7 +174,7 @@ class Scenario:
     N: int
     weight: float = 1.0
     free_tf: bool = False
-    tf_bounds: tuple[float, float] = (0.0, INF)
+    tf_bounds: tuple[float, float] | None = None
     t0: float = 0.0
     mesh: np.ndarray | None = None
     data: dict[str, DataSource] = field(default_factory=dict)
@@ -134,6 +183,10 @@ class Scenario:
     final: dict[str, float] = field(default_factory=dict)
     bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
     guess: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.tf_bounds is None:
+            self.tf_bounds = (self.t0 + MIN_HORIZON * abs(self.tf - self.t0), INF)
 
     def interval_fractions(self) -> np.ndarray:
         """Relative interval widths, summing to one."""
@@ -167,11 +220,42 @@ class Problem:
         self.constraints: list[Constraint] = []
         self.scenarios: list[Scenario] = []
         self.design_groups: list[str] = []
+        self.extensions = Extensions()
+
+    # ---- extension points of a model component ------------------------------------------
+    def extend(self, **points: Callable) -> None:
+        """Fill extension points (see `Extensions`): `problem.extend(validation=fn)`."""
+        known = [f.name for f in fields(Extensions)]
+        for name, fn in points.items():
+            if name not in known:
+                close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+                hint = f"; did you mean {close[0]!r}?" if close else f" (known: {', '.join(known)})"
+                raise ProblemError(f"problem {self.name!r}: no extension point {name!r}{hint}")
+            if fn is not None and not callable(fn):
+                raise ProblemError(f"problem {self.name!r}: extension {name!r} is not callable")
+            setattr(self.extensions, name, fn)
+
+    # the same points under the names they had as ad-hoc attributes
+    @property
+    def design_search_hook(self) -> DesignSearch | None:
+        return self.extensions.design_search
+
+    @design_search_hook.setter
+    def design_search_hook(self, fn: DesignSearch | None) -> None:
+        self.extend(design_search=fn)
+
+    @property
+    def validation_hook(self) -> Validation | None:
+        return self.extensions.validation
+
+    @validation_hook.setter
+    def validation_hook(self, fn: Validation | None) -> None:
+        self.extend(validation=fn)
 
     # ---- declarations -------------------------------------------------------------------
     def _declare(self, kind: str, name: str, **kw: Any) -> ca.SX:
-        if not isinstance(name, str) or not name.isidentifier():
-            raise ProblemError(f"{kind} name {name!r} is not an identifier")
+        if not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name):
+            raise ProblemError(f"{kind} name {name!r} is not an identifier (or is a keyword)")
         if name in self.variables or name in ("t", "tf"):
             raise ProblemError(f"{kind} {name!r}: the name is already declared")
         lb, ub = _check_bounds(f"{kind} {name!r}", kw.pop("lb", -INF), kw.pop("ub", INF))
@@ -526,6 +610,16 @@ class Problem:
         """The data inputs, in declaration order."""
         return self.of_kind("data")
 
+    def initial_design(self) -> dict[str, float]:
+        """Where the design starts: a scenario's `guess` of a design variable, else its `init`
+        (scenarios that guess it must agree: `validate`)."""
+        out = {v.name: v.init for v in self.designs}
+        for s in self.scenarios:
+            for n, g in s.guess.items():
+                if n in out:
+                    out[n] = float(g)
+        return out
+
     def syms(self, kind: str) -> ca.SX:
         """The symbols of one kind stacked into a column (empty 0 x 1 if none)."""
         return (
@@ -613,6 +707,34 @@ class Problem:
             raise ProblemError(f"problem {self.name!r}: no cost term")
         for s in self.scenarios:
             self._validate_scenario(s)
+        self._validate_design_guesses()
+
+    def _validate_design_guesses(self) -> None:
+        """A scenario's guess of a design variable is one number within its bounds, the same in
+        every scenario that gives one (the design is shared)."""
+        seen: dict[str, tuple[str, float]] = {}
+        for s in self.scenarios:
+            for n, g in s.guess.items():
+                v = self.variables[n]
+                if v.kind != "design":
+                    continue
+                try:
+                    x = float(g)
+                except (TypeError, ValueError):
+                    raise ProblemError(
+                        f"scenario {s.name!r}.guess.{n}: the guess of a design variable is one "
+                        "number"
+                    ) from None
+                if not (math.isfinite(x) and v.lb <= x <= v.ub):
+                    raise ProblemError(
+                        f"scenario {s.name!r}.guess.{n}: {x:g} is outside [{v.lb:g}, {v.ub:g}]"
+                    )
+                if n in seen and seen[n][1] != x:
+                    raise ProblemError(
+                        f"scenario {s.name!r}.guess.{n}: {x:g}, but scenario {seen[n][0]!r} "
+                        f"guesses {seen[n][1]:g} (the design is shared by every scenario)"
+                    )
+                seen[n] = (s.name, x)
 
     def _allowed_symbols(self) -> dict[str, set[str]]:
         by_kind = {
@@ -673,6 +795,11 @@ class Problem:
                 raise ProblemError(f"{w}: mesh must hold N positive interval widths")
         if s.free_tf:
             lo, hi = _check_bounds(f"{w} tf_bounds", *s.tf_bounds)
+            if not lo > s.t0:
+                raise ProblemError(
+                    f"{w}: tf_bounds: the lower bound {lo:g} is not after t0 = {s.t0:g} (the "
+                    "horizon would be empty or negative)"
+                )
             if not lo <= s.tf <= hi:
                 raise ProblemError(f"{w}: the guess tf = {s.tf} is outside tf_bounds")
             if self.data_inputs:

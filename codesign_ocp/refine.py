@@ -127,7 +127,7 @@ class Refinement:
         }
 
 
-def _on_mesh(problem: Problem, meshes: dict[str, np.ndarray]) -> Problem:
+def on_mesh(problem: Problem, meshes: dict[str, np.ndarray]) -> Problem:
     """The same problem with each scenario on its mesh (relative widths)."""
     out = copy.copy(problem)
     out.scenarios = [
@@ -163,7 +163,7 @@ def refine(
     rounds: list[RefineRound] = []
     sol, previous = None, guess
     for r in range(int(max_rounds) + 1):
-        nlp = TranscribedNLP(_on_mesh(problem, meshes), **transcription)
+        nlp = TranscribedNLP(on_mesh(problem, meshes), **transcription)
         solver = Solver(nlp, solver_options, expand=expand)
         sol = solver.solve(guess=previous)
         t = time.perf_counter()

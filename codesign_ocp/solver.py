@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from typing import Any
 
 import casadi as ca
@@ -18,37 +20,89 @@ from .errors import CodesignError, ProblemError
 from .nlp import TranscribedNLP
 from .setup_cache import options_key, structure_key
 from .solution import Solution
+from .stopping import INTERRUPTED, STOP, time_limit
 
 
 class SolveInterrupted(CodesignError):
-    """Ctrl-C stopped a solve; `solution` holds the point IPOPT had reached, marked interrupted."""
+    """A solve stopped early (Ctrl-C, a time limit): `solution` holds the point IPOPT had
+    reached, marked interrupted; `reason` says why ("interrupted", "time limit (60 s) reached")."""
 
-    def __init__(self, solution: Solution) -> None:
-        self.solution = solution
-        super().__init__("the solve was interrupted")
+    def __init__(self, solution: Solution, reason: str = INTERRUPTED) -> None:
+        self.solution, self.reason = solution, reason
+        super().__init__(f"the solve stopped: {reason}")
 
 
 @contextmanager
-def _sigint_recorded() -> Iterator[threading.Event]:
-    """Record Ctrl-C while letting it through (CasADi stops IPOPT on KeyboardInterrupt and
-    returns a status of its own, so the flag is how we learn of it)."""
-    flag = threading.Event()
+def _sigint_requests_stop() -> Iterator[None]:
+    """During a solve, Ctrl-C only records a stop request: IPOPT's iteration callback then
+    stops it at the next iteration. (An exception raised inside CasADi's printing or callbacks
+    can be lost, and IPOPT would iterate on.) Left alone off the main thread and where SIGINT
+    is ignored (a worker or child process whose parent handles it)."""
     if threading.current_thread() is not threading.main_thread():
-        yield flag
+        yield
         return
     previous = signal.getsignal(signal.SIGINT)
+    if previous is signal.SIG_IGN:
+        yield
+        return
 
     def handler(signum, frame):
-        flag.set()
-        if callable(previous):
-            previous(signum, frame)
-        raise KeyboardInterrupt
+        STOP.request(INTERRUPTED)
 
     signal.signal(signal.SIGINT, handler)
     try:
-        yield flag
+        yield
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+class _Watch(ca.Callback):
+    """IPOPT's iteration callback: stops the solve when `STOP` asks (returning 1 makes IPOPT
+    return User_Requested_Stop with its current point), hands each iterate to `STOP.sink`, and
+    calls the user's own `iteration_callback` if the options gave one."""
+
+    def __init__(self, nlp: TranscribedNLP, user: ca.Function | None = None) -> None:
+        ca.Callback.__init__(self)
+        self.nlp, self.user = nlp, user
+        self.nx, self.ng, self.n_p = nlp.w.numel(), nlp.g.numel(), nlp.P.numel()
+        self.p: np.ndarray | None = None
+        self.iteration = -1
+        self.stopped: str | None = None
+        self.construct("codesign_watch", {})
+
+    def start(self, p: np.ndarray) -> None:
+        self.p, self.iteration, self.stopped = p, -1, None
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        n = ca.nlpsol_out(i)
+        sizes = {"f": 1, "x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng}
+        sizes["lam_p"] = self.n_p
+        return ca.Sparsity.dense(sizes[n]) if n in sizes else ca.Sparsity(0, 0)
+
+    def eval(self, arg: list) -> list:
+        self.iteration += 1
+        if STOP.sink is not None:
+            STOP.sink(self.nlp, np.array(arg[0]).ravel(), self.p, self.iteration, float(arg[1]))
+        ret = 0
+        if self.user is not None:  # its inputs as it declared them (lam_p may be left out)
+            u = self.user
+            ret = int(u.call([a if u.numel_in(i) else ca.DM() for i, a in enumerate(arg)])[0])
+        reason = STOP.check()
+        if reason is not None:
+            self.stopped, ret = reason, 1
+        return [ret]
 
 
 #: IPOPT options of a warm-started solve (the point and multipliers of a previous one); a
@@ -61,6 +115,14 @@ WARM_START = {
 }
 
 DEFAULT_IPOPT = {
+    # MUMPS's default permuting scaling (MC64 matching, computed once at the analysis of the
+    # first KKT matrix) degenerates on collocation KKT matrices with zero Hessian blocks: its
+    # spread grows geometrically along the chain of intervals (smallest scaled pivot 7.7e-30
+    # at N = 100, 2.2e-162 at N = 300 on linear tangent steering, Radau-3), and the
+    # factorization delays 109 387 pivots of a 9 898 x 9 898 matrix, reallocating memory
+    # without end. Without it MUMPS scales rows and columns iteratively (its automatic choice):
+    # 2 091 delayed pivots, 11 iterations, 0.9 s; the same iterations on the other benchmarks.
+    "ipopt.mumps_permuting_scaling": 0,
     "ipopt.tol": 1e-8,
     "ipopt.max_iter": 3000,
     "ipopt.print_level": 0,
@@ -99,6 +161,8 @@ def _name_bad_option(options: Mapping[str, Any]) -> None:
     x = ca.SX.sym("x")
     quiet = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"}
     for key, value in options.items():
+        if key == "iteration_callback":
+            continue
         try:
             ca.nlpsol("probe", "ipopt", {"x": x, "f": x**2}, {**quiet, key: value})
         except RuntimeError as e:
@@ -117,6 +181,59 @@ def _name_bad_option(options: Mapping[str, Any]) -> None:
             raise ProblemError(f"{where}: {reason} ({value!r})") from None
 
 
+#: the linear solvers IPOPT knows by name; which of them this build has is probed
+LINEAR_SOLVERS = ("mumps", "spral", "ma27", "ma57", "ma77", "ma86", "ma97", "pardiso", "pardisomkl")
+_AVAILABLE: dict[str, bool] = {}
+
+
+def _probe_linear_solver(name: str) -> None:
+    """Exit 0 if a tiny NLP solves with the linear solver `name` (run in a forked process)."""
+    x = ca.SX.sym("x")
+    quiet = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"}
+    try:
+        probe = ca.nlpsol(
+            "probe", "ipopt", {"x": x, "f": (x - 1) ** 2}, {**quiet, "ipopt.linear_solver": name}
+        )
+        probe(x0=0)
+        ok = probe.stats()["return_status"] != "Invalid_Option"
+    except RuntimeError:
+        ok = False
+    os._exit(0 if ok else 1)
+
+
+def linear_solver_available(name: str) -> bool:
+    """Whether this IPOPT build has the linear solver `name`: a tiny NLP solved with it, in a
+    forked process (a missing solver makes IPOPT return Invalid_Option only at solve time,
+    and loading some missing HSL solvers crashes the process: ma97 here)."""
+    if name not in _AVAILABLE:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()  # (not multiprocessing: this also works in a daemonic worker)
+        if pid == 0:
+            try:
+                null = os.open(os.devnull, os.O_WRONLY)  # IPOPT's messages about the option
+                os.dup2(null, 1)
+                _probe_linear_solver(str(name))
+            finally:
+                os._exit(1)
+        _, status = os.waitpid(pid, 0)
+        _AVAILABLE[name] = os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
+    return _AVAILABLE[name]
+
+
+def check_linear_solver(options: Mapping[str, Any] | None) -> None:
+    """ProblemError naming `solver.ipopt.linear_solver` and the solvers this build has, if the
+    options ask for one it lacks."""
+    opts = _prefixed(options)
+    name = opts.get("ipopt.linear_solver")
+    if name is None or linear_solver_available(str(name)):
+        return
+    have = ", ".join(n for n in LINEAR_SOLVERS if linear_solver_available(n))
+    raise ProblemError(
+        f"solver.ipopt.linear_solver: {str(name)!r} is not in this IPOPT build (available: {have})"
+    )
+
+
 class Solver:
     """Solves a `TranscribedNLP` with IPOPT; the nlpsol object is built once per option set.
 
@@ -130,6 +247,7 @@ class Solver:
     ) -> None:
         self.nlp = nlp
         options = dict(options or {})
+        check_linear_solver(options)
         warm = options.pop("warm_start", None) or {}
         self.warm_options = _prefixed({**WARM_START, **dict(warm)})
         self.options = _ipopt_options(options)
@@ -139,26 +257,41 @@ class Solver:
         self.time_setup_s = 0.0
         #: whether the IPOPT set-up came from a `setup_cache` (built for an NLP of this structure)
         self.reused_setup = False
+        self._user_callback = self.options.pop("iteration_callback", None)
+        self._watches: dict[bool, _Watch] = {}
+        #: the iteration callback of the last nlpsol used (see `function`)
+        self.watch: _Watch | None = None
 
     def function(self, warm: bool = False) -> ca.Function:
-        """The nlpsol object (a second one, with IPOPT's warm-start options, for warm starts)."""
+        """The nlpsol object (a second one, with IPOPT's warm-start options, for warm starts);
+        IPOPT's iteration callback is the solver's `_Watch`."""
         if warm not in self._solvers:
             opts = dict(self.options)
             if warm:
                 opts.update(self.warm_options)
 
-            def build() -> ca.Function:
+            def build() -> tuple[ca.Function, _Watch]:
+                # the nlpsol keeps a reference to its callback only on the C++ side: the
+                # pair is built and cached together, so the callback lives as long as it
+                watch = _Watch(self.nlp, self._user_callback)
                 try:
-                    return ca.nlpsol("codesign", "ipopt", self.nlp.nlp_dict(), opts)
+                    fn = ca.nlpsol(
+                        "codesign",
+                        "ipopt",
+                        self.nlp.nlp_dict(),
+                        {**opts, "iteration_callback": watch},
+                    )
                 except RuntimeError:
                     _name_bad_option(opts)
                     raise
+                return fn, watch
 
             t = time.perf_counter()
-            self._solvers[warm], self.reused_setup = self._cached(
-                ("nlpsol", options_key(opts)), build
-            )
+            (fn, watch), self.reused_setup = self._cached(("nlpsol", options_key(opts)), build)
+            watch.nlp, watch.user = self.nlp, self._user_callback
+            self._solvers[warm], self._watches[warm] = fn, watch
             self.time_setup_s += time.perf_counter() - t
+        self.watch = self._watches[warm]
         return self._solvers[warm]
 
     def _cached(self, what: tuple, build: Callable[[], Any]) -> tuple[Any, bool]:
@@ -237,26 +370,18 @@ class Solver:
         if warm_start is not None:
             args["lam_x0"], args["lam_g0"] = warm_start.lam_x, warm_start.lam_g
         solver = self.function(warm=warm_start is not None)
+        self.watch.start(pvec)
         t = time.perf_counter()
-        interrupted = False
-        with _sigint_recorded() as flag:
-            try:
-                res = solver(**args)
-            except KeyboardInterrupt:
-                res = None
-        interrupted = flag.is_set() or res is None
+        # a solve outside any strategy run owns the stop request: Ctrl-C ends it alone
+        lone = time_limit(None) if STOP.depth == 0 else nullcontext()
+        with lone, _sigint_requests_stop():
+            res = solver(**args)
         t_solve = time.perf_counter() - t
         stats = dict(solver.stats())
-        if res is None:
-            res = {
-                "x": w0,
-                "f": np.nan,
-                "g": np.full(nlp.g.numel(), np.nan),
-                "lam_x": np.zeros(w0.size),
-                "lam_g": np.zeros(nlp.g.numel()),
-            }
-            stats["return_status"] = "User_Requested_Stop"
-            stats["success"] = False
+        # a solve that converged keeps its result, whatever came after its last iteration
+        stopped = None if stats.get("success") else self.watch.stopped
+        if stopped is not None:
+            stats["return_status"], stats["success"] = stopped, False
         sol = Solution(
             nlp,
             np.array(res["x"]).ravel(),
@@ -271,10 +396,10 @@ class Solver:
             time_build_s=nlp.time_build_s + self.time_setup_s,
             time_solve_s=t_solve,
             dropped_rows=dropped,
-            interrupted=interrupted,
+            interrupted=stopped is not None,
         )
-        if interrupted:
-            raise SolveInterrupted(sol)
+        if stopped is not None:
+            raise SolveInterrupted(sol, stopped)
         return sol
 
     def nlp_function(self, w: np.ndarray, p: np.ndarray) -> float:
@@ -312,11 +437,6 @@ class Solver:
         has_free = np.zeros(sp.size1(), bool)
         np.logical_or.at(has_free, row[free[col]], True)
         return np.nonzero(~has_free)[0]
-
-
-def solve(nlp: TranscribedNLP, options: Mapping[str, Any] | None = None, **kw: Any) -> Solution:
-    """Build a Solver with IPOPT `options` and solve once (see `Solver.solve`)."""
-    return Solver(nlp, options).solve(**kw)
 
 
 def continuation(

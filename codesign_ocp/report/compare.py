@@ -10,7 +10,6 @@ with figures. Published values come from the file's `model.options.published` (`
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -72,7 +71,23 @@ def parse_run(text: str) -> Run:
         if not eq or not key.strip().isidentifier():
             raise InputError(f"{text!r}: option {part!r} is not key=value", location="--strategies")
         opts.append((key.strip(), yaml.load(value.strip(), Loader=YamlLoader)))
-    return Run(name, tuple(opts))
+    run = Run(name, tuple(opts))
+    check_options(run)
+    return run
+
+
+def check_options(run: Run, own: Mapping[str, Any] | None = None) -> None:
+    """InputError (at --strategies) if the run's options, over `own` (the file's options of
+    its strategy), do not match the strategy's declaration."""
+    from ..strategies import STRATEGIES
+    from ..strategies.options import OptionError, resolve
+
+    if run.strategy not in STRATEGIES:
+        return  # reported with the registered names by run_all
+    try:
+        resolve(run.strategy, {**dict(own or {}), **dict(run.options)})
+    except OptionError as e:
+        raise InputError(f"{run.label!r}: {e.message}", location="--strategies") from None
 
 
 def published(config: Mapping[str, Any]) -> dict[str, Any]:
@@ -169,6 +184,8 @@ def _run_one(spec: ProblemSpec, run: Run, opts: Mapping[str, Any]) -> Outcome:
     except Exception as e:  # recorded, the other strategies still run
         oc.error = f"{type(e).__name__}: {e}"
     oc.wall_s = time.perf_counter() - t
+    if oc.result is not None and oc.result.interrupted:
+        raise KeyboardInterrupt  # Ctrl-C stopped this run's solve: the comparison stops
     return oc
 
 
@@ -182,6 +199,7 @@ def _engine_run(task: dict[str, Any], previous: Any = None) -> dict[str, Any]:
     payload)."""
     from ..io.loader import load_problem
     from ..strategies import base
+    from ..strategies.isolated import result_payload
     from ..studies.worker import problem_file
 
     key = (task["source"]["sha"], tuple(task["overrides"]))
@@ -195,10 +213,8 @@ def _engine_run(task: dict[str, Any], previous: Any = None) -> dict[str, Any]:
     finally:
         base._SHARED = previous_shared
     out: dict[str, Any] = {"index": task["index"], "error": oc.error, "wall_s": oc.wall_s}
-    r = oc.result
-    if r is not None:
-        fields = {f.name: getattr(r, f.name) for f in dataclasses.fields(r) if f.name != "solution"}
-        out["result"] = {"cls": type(r), "fields": fields, "solution": r.solution.payload()}
+    if oc.result is not None:
+        out["result"] = result_payload(oc.result)
     return out
 
 
@@ -212,7 +228,7 @@ def _run_parallel(
     """The runs on a Dask LocalCluster of `jobs` workers (the studies' engine); Solutions
     rebuilt here on a copy of the same NLP from what the workers send back."""
     from ..nlp import TranscribedNLP
-    from ..solution import Solution
+    from ..strategies.isolated import result_from_payload
     from ..studies.engine import Engine, Failure, Task
     from ..studies.points import file_source
 
@@ -229,8 +245,7 @@ def _run_parallel(
         i = res["index"]
         oc = Outcome(runs[i], error=res["error"], wall_s=res["wall_s"])
         if res.get("result") is not None:
-            sol = Solution.from_payload(nlp, res["result"]["solution"])
-            oc.result = res["result"]["cls"](solution=sol, **res["result"]["fields"])
+            oc.result = result_from_payload(nlp, res["result"])
         finish(oc, i)
 
     def on_failure(f: Failure) -> None:
@@ -738,10 +753,10 @@ def run_command(
     if not quiet:
         print(f"{spec.problem.name}: comparing " + ", ".join(r.label for r in runs))
     t = time.perf_counter()
-    outcomes = run_all(spec, runs, on_done=show, jobs=jobs)
-    add_resimulations(spec.problem, outcomes)
-    comp = comparison(spec, outcomes, argv, time.perf_counter() - t, jobs)
-    with staged_folder(out, "compare") as tmp:
+    with staged_folder(out, "compare") as tmp:  # checked and locked before the runs
+        outcomes = run_all(spec, runs, on_done=show, jobs=jobs)
+        add_resimulations(spec.problem, outcomes)
+        comp = comparison(spec, outcomes, argv, time.perf_counter() - t, jobs)
         figs = write(tmp, comp, outcomes, spec.problem)
     if markdown_copy is not None:
         rel = os.path.relpath(out / FIGURES, markdown_copy.parent)

@@ -19,7 +19,9 @@ from scipy.optimize import minimize
 
 from ..problem import Problem
 from ..solution import Solution
+from . import options as opt
 from .base import CoDesignSetup, StrategyResult, register, setup_for, stage_summary
+from .options import PASSIVE_INPUT, PLANT_GROUP, Option
 from .partial import passive_stage
 
 
@@ -135,10 +137,12 @@ def outer_search(
     max_outer: int,
     outer_tol: float,
     gradient=None,
+    constraints: list[dict] | None = None,
 ):
     """SLSQP over the plant (scaled by its bounds) from x0, with the plant-only design
     constraints. fun(xp) -> (J, dJ/dxp); or, with `gradient`, fun(xp) -> J and gradient(xp) ->
-    dJ/dxp, so that line-search points cost no gradient. Returns scipy's result and the plant."""
+    dJ/dxp, so that line-search points cost no gradient. `constraints`: more SLSQP constraints
+    of xp ({"type", "fun", "jac"}). Returns scipy's result and the plant."""
     box = outer_box(setup.problem, setup.plant)
     if gradient is None:
         f, jac = (lambda z: box.wrap(fun, z)), True
@@ -151,7 +155,7 @@ def outer_search(
         jac=jac,
         method="SLSQP",
         bounds=box.bounds,
-        constraints=box.constraints(plant_only_constraints(setup)),
+        constraints=box.constraints(plant_only_constraints(setup) + list(constraints or [])),
         options={"maxiter": max_outer, "ftol": outer_tol},
     )
     return res, dict(zip(setup.plant, map(float, box.from_z(res.x))))
@@ -161,26 +165,48 @@ def outer_box(problem: Problem, plant: list[str]) -> OuterBox:
     """The outer search's box of the plant variables."""
     lo = np.array([problem.variables[n].lb for n in plant], float)
     hi = np.array([problem.variables[n].ub for n in plant], float)
-    x0 = np.array([problem.variables[n].init for n in plant], float)
+    start = problem.initial_design()
+    x0 = np.array([start[n] for n in plant], float)
     fin = np.isfinite(lo) & np.isfinite(hi)
     span = np.where(fin, hi - lo, np.maximum(np.abs(x0), 1.0))
     lo = np.where(np.isfinite(lo), lo, x0 - span / 2)
     return OuterBox(lo, span)
 
 
-@register("nested")
+@register(
+    "nested",
+    options=(
+        PLANT_GROUP,
+        Option(
+            "start",
+            "text",
+            "passive",
+            "outer start: the passive optimum, or the initial plant with its inner optimum",
+            choices=("passive", "initial"),
+        ),
+        PASSIVE_INPUT,
+        Option(
+            "penalty",
+            "positive number",
+            1e3,
+            "outer cost added per unit of constraint violation of a failed inner solve",
+        ),
+        opt.max_outer(100),
+        opt.outer_tol(1e-9),
+    ),
+)
 def nested(
     problem: Problem,
     transcription: dict,
     solver_options: dict,
-    guess: Any = None,
-    plant_group: str = "plant",
-    start: str = "passive",
-    passive_input: float = 0.0,
-    penalty: float = 1e3,
-    max_outer: int = 100,
-    outer_tol: float = 1e-9,
-    **_: Any,
+    *,
+    guess: Any,
+    plant_group: str,
+    start: str,
+    passive_input: float,
+    penalty: float,
+    max_outer: int,
+    outer_tol: float,
 ) -> StrategyResult:
     """Plant searched by SLSQP outside, the inner NLP solved to optimality (gradient by the
     envelope theorem)."""

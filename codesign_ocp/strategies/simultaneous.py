@@ -9,6 +9,7 @@ from ..problem import Problem
 from ..refine import Refinement
 from ..refine import refine as refine_mesh
 from .base import StrategyResult, register, setup_for, stage_summary
+from .options import Option
 
 
 @dataclass
@@ -25,14 +26,24 @@ class RefinedResult(StrategyResult):
         return d
 
 
-@register("simultaneous")
+@register(
+    "simultaneous",
+    options=(
+        Option(
+            "refine",
+            "mapping",
+            None,
+            "mesh refinement {tol, max_rounds, max_split} (solver.refine or --refine sets it)",
+        ),
+    ),
+)
 def simultaneous(
     problem: Problem,
     transcription: dict,
     solver_options: dict,
-    guess: Any = None,
-    refine: dict | None = None,
-    **_: Any,
+    *,
+    guess: Any,
+    refine: dict | None,
 ) -> StrategyResult:
     """One NLP; with `refine` ({tol, max_rounds, max_split}) solved again on refined meshes
     until the estimated error of every interval is at most tol (codesign_ocp.refine)."""
@@ -78,5 +89,5 @@ def _refined(problem, transcription, solver_options, guess, options) -> RefinedR
         sum(r.iterations for r in ref.rounds),
         0.0,
         stages,
-        ref,
+        refinement=ref,
     )
