@@ -14,6 +14,13 @@ search preferred plants whose loop broke the ramp's rattle space by 2.7 cm at H 
 Success means the outer search converged and the closed loop keeps the constraints; reaching
 `max_outer` is reported as such.
 
+The closed-loop cost is piecewise smooth: each of the windows' QPs changes its active set as the
+plant moves, so its derivative jumps at kinks that lie about 1e-5 of a bound range apart
+(thesis.yaml, H = 50 ms). A forward difference must stay inside one piece: with a step of 1e-4 of
+the range, some components of the gradient had the wrong sign and SLSQP stopped on "Positive
+directional derivative for linesearch"; from 1e-6 down to 1e-8 they agree to 1e-5 (the cost is
+exact to about 1e-13) and SLSQP converges (docs/results/suspension.md).
+
 Speed: for a plant, the windows' QPs share their matrices (an LQ inner problem sees the data and
 the current state as offsets only), so a run builds them once (`OffsetFamily`) and qpOASES
 hot-starts each window from the last one's working set.
@@ -154,6 +161,24 @@ class ClosedLoopMPC:
         return float(np.nan_to_num(excess, nan=np.inf).max(initial=-np.inf))
 
 
+def forward_differences(
+    fun, x: np.ndarray, lo: np.ndarray, hi: np.ndarray, step: float
+) -> np.ndarray:
+    """Forward differences of a vector function `fun` in each component of x, the step `step`
+    times that component's bound range (or times max(1, |x_i|) if unbounded), taken backwards at
+    an upper bound; one column per component."""
+    f0 = np.asarray(fun(x), float)
+    d = np.zeros((f0.size, x.size))
+    for i in range(x.size):
+        span = hi[i] - lo[i]
+        dx = step * (span if np.isfinite(span) else max(1.0, abs(x[i])))
+        dx = dx if x[i] + dx <= hi[i] else -dx
+        xi = x.copy()
+        xi[i] += dx
+        d[:, i] = (np.asarray(fun(xi), float) - f0) / dx
+    return d
+
+
 @register(
     "nested_mpc",
     options=(
@@ -162,14 +187,15 @@ class ClosedLoopMPC:
         PASSIVE_INPUT,
         GAMMA,
         opt.max_outer(60),
-        # the closed-loop cost is piecewise smooth (each window's QP changes its active set):
-        # its changes below 1e-5 are at the level of the forward differences' error
+        # SLSQP stops when an iteration changes the cost by less than this: on thesis.yaml the
+        # point it stops at is within 2e-6 of a derivative-free search's (H = 50, 200 ms)
         opt.outer_tol(1e-5),
         Option(
             "fd_step",
             "positive number",
-            1e-4,
-            "forward-difference step of the outer gradient, relative to each bound range",
+            1e-7,
+            "forward-difference step of the outer gradient, relative to each bound range (small "
+            "enough to stay between the kinks of the closed-loop cost)",
         ),
         opt.qp_solver("qpoases"),
     ),
@@ -214,16 +240,8 @@ def nested_mpc(
     hi = np.array([problem.variables[n].ub for n in setup.plant])
 
     def derivatives(x: np.ndarray) -> np.ndarray:
-        """Forward differences of (cost, margin) in each plant variable (inside the bounds)."""
-        f0 = np.array(run(x))
-        d = np.zeros((2, x.size))
-        for i in range(x.size):
-            dx = fd_step * (hi[i] - lo[i] if np.isfinite(hi[i] - lo[i]) else max(1.0, abs(x[i])))
-            dx = dx if x[i] + dx <= hi[i] else -dx
-            xi = x.copy()
-            xi[i] += dx
-            d[:, i] = (np.array(run(xi)) - f0) / dx
-        return d
+        """Forward differences of (cost, margin) in each plant variable."""
+        return forward_differences(lambda x: np.array(run(x)), x, lo, hi, fd_step)
 
     # the closed loop must keep the full problem's constraints (its windows only soften them):
     # a plant whose loop breaks one does not pass for a better one

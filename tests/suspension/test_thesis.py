@@ -3,11 +3,16 @@ two minutes, so it runs in the default suite."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from suspension_helpers import THESIS, all_runs, mpc_costs
 
 from codesign_ocp.io import load_config, load_problem
 from codesign_ocp.report import compare
+from codesign_ocp.strategies.base import CoDesignSetup
+from codesign_ocp.strategies.nested_mpc import ClosedLoopMPC, forward_differences
+from codesign_ocp.strategies.options import resolve
+from codesign_ocp.strategies.partial import passive_stage
 
 
 @pytest.fixture(scope="module")
@@ -58,3 +63,25 @@ def test_mpc_decreasing_in_its_horizon(thesis_outcomes):
     assert len(costs) == 3
     assert all(b <= a for a, b in zip(costs, costs[1:])), costs
     assert min(costs) >= J(thesis_outcomes, "simultaneous")
+
+
+def test_mpc_outer_gradient_stays_between_the_kinks():
+    """nested_mpc's default forward-difference step gives the derivative of the closed-loop cost
+    (H = 50 ms, at the outer start): a step ten times smaller agrees to 1e-3 of the gradient's
+    norm. The cost is piecewise smooth (the windows' QPs change active sets about 1e-5 of a
+    bound range apart): the former step, 1e-4, gave 11 % there, with a component of the wrong
+    sign further on, and SLSQP stopped on a failed line search."""
+    spec = load_problem(THESIS)
+    setup = CoDesignSetup(spec.problem, spec.transcription, spec.solver_options)
+    first, _ = passive_stage(setup, 0.0, None)
+    loop = ClosedLoopMPC(setup, 0.05, 1000.0, "qpoases")
+    bounds = [spec.problem.variables[n] for n in setup.plant]
+    lo, hi = np.array([v.lb for v in bounds]), np.array([v.ub for v in bounds])
+    x = np.array([first.design[n] for n in setup.plant])
+
+    def cost(x):
+        return [loop.run(dict(zip(setup.plant, map(float, x))))[1]]
+
+    step = resolve("nested_mpc", {})["fd_step"]
+    g, g_fine = (forward_differences(cost, x, lo, hi, h)[0] * (hi - lo) for h in (step, step / 10))
+    assert np.abs(g - g_fine).max() < 1e-3 * np.linalg.norm(g_fine), (g, g_fine)
