@@ -56,8 +56,12 @@ model:
           the outer search minimizes the closed-loop cost of the full run (Table 2.6), with the
           closed loop keeping the full problem's constraints (its windows soften them). At
           H = 50 ms a search without that constraint finds J = 3.38, below the thesis's 3.4072,
-          with a loop that breaks the ramp's rattle space by 2.7 cm; kept feasible, J is about
-          5 % above the thesis's."
+          with a loop that breaks the ramp's rattle space by 2.7 cm; kept feasible, J is 4 %
+          above the thesis's. The closed-loop cost is piecewise smooth (the windows' QPs change
+          active sets), so the outer gradient's forward differences take a step of 1e-7 of each
+          bound range, between its kinks; a derivative-free search (COBYLA) from the point SLSQP
+          stops at gains less than 2e-6 at H = 50 and 200 ms, 0.03 % at H = 100 ms (where, from
+          the outer start, it finds another local minimum 0.1 % lower)."
         - "The iterative strategy (alternating plant-only and control-only solves) is not in the
           thesis; it settles (a cycle gains less than 1e-4) after 12 cycles, 2 % above the
           simultaneous optimum, as coupled problems do."
