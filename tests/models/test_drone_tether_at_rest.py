@@ -88,11 +88,19 @@ def test_on_the_ground_matches_the_lumped_chain_with_contact(span, rise, length,
 
 
 def test_a_tether_that_reaches_the_ground_violates_the_clearance_and_one_in_the_air_does_not():
-    """SPEC §3.4 [R]: the lowest point beyond 2 m from the base at least 1 m above the ground;
-    a ground-station tether rising at 45 degrees is 2 m up at 2 m out, one lying on the ground
+    """SPEC §3.4 [R]: the lowest point beyond 2 m from the base at least 1 m above the ground.
+    A ground-station tether rising from its anchor is lowest at 2 m out: there the clearance is
+    the continuous elastic catenary's height (interpolated on 2000 material points), for a
+    chain of 51 segments and one of 10 (whose nodes lie metres apart); one lying on the ground
     is at 0."""
     tp = TetherParams()
-    q = TetherAtRest(tp, 51)
-    _, _, _, steep = planar_forces(q, 20.0, 20.0, 28.4)
-    _, _, _, lying = planar_forces(q, 30.0, 10.0, 33.0)
-    assert steep > tp.ground_clearance + 0.5 and lying < 0.1
+    span, rise, L = 20.0, 20.0, 28.4
+    for n in (51, 10):
+        q = TetherAtRest(tp, n)
+        _, _, _, steep = planar_forces(q, span, rise, L)
+        cat = elastic_catenary(span, rise, L, q.w, q.EA)
+        x, y = cat.points(np.linspace(0.0, L, 2000))
+        assert steep == pytest.approx(np.interp(tp.clearance_radius, x, y), abs=0.02)
+        assert 1.0 < steep < 2.0  # below the straight line's 2 m: the tether sags
+    _, _, _, lying = planar_forces(TetherAtRest(tp, 51), 30.0, 10.0, 33.0)
+    assert lying < 0.1

@@ -185,6 +185,15 @@ class TetherAtRest:
             zk = step(zk, pk)
         return zk
 
+    def height_at(self, H: Num, VA: Num, x: Num) -> Num:
+        """Height above the anchor of the hanging chain (horizontal tension H, vertical
+        tension VA at the anchor) at horizontal distance x: the catenary
+        (H/w)(cosh(a + wx/H) - cosh a), sinh a = VA/H, in a form that does not overflow
+        (the stretch, T/EA, left out)."""
+        u = ca.fmin(self.w * x / H, 30.0)
+        a = ca.asinh(VA / H)
+        return (H / self.w) * 2 * ca.sinh(a + u / 2) * ca.sinh(u / 2)
+
     def evaluate(self, xi, z, anchor_pos, anchor_vel, end_pos, end_vel, l_free, switching):
         axis = plane_axis(anchor_pos, end_pos)
         span, rise = to_plane(end_pos, anchor_pos, axis)
@@ -200,7 +209,17 @@ class TetherAtRest:
         fe = (-H, -(c.V[-1] + half))
         zero = ca.DM.zeros(3, 1)
         tension = ca.vertcat(c.T[0], c.T[-1])
-        gap = clearance(c.x[1:-1], anchor_pos[2] + c.y[1:-1], self.params, switching)
+        # besides the nodes, the chain's height where the clearance radius begins: a tether
+        # rising from its anchor is lowest there, between nodes that a coarse chain (the
+        # search's) places metres apart
+        xr = ca.fmin(self.params.clearance_radius, span)
+        yr = self.height_at(H, c.V[0] - half, xr)
+        gap = clearance(
+            ca.horzcat(c.x[1:-1], xr),
+            anchor_pos[2] + ca.horzcat(c.y[1:-1], yr),
+            self.params,
+            switching,
+        )
         return TetherForces(
             ca.SX(0, 1),
             res,
