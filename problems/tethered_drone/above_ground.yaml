@@ -27,10 +27,14 @@ model:
       N: 300                      # grid intervals over 60 s (h = 0.2 s)
       sharpness: 1000             # smoothing of every switch: width = scale / sharpness
       stops: true                 # stop springs in the NLP (false: 0 <= xs <= xsmax constrained)
-      # the NLP keeps this much more ground clearance than the limit (the dynamic tether of
-      # the validation model dips below the chain at rest by its waves: 0.23 m measured)
-      clearance_margin: 0.5
+      # the NLP keeps this much more ground clearance than the limit: the tether hanging 30 m
+      # below this base swings in the validation model; with 0.5 m the co-design validated at
+      # 0.83 m (limit 1 m) on the co-design flight, with 1.5 m at 1.93 m
+      clearance_margin: 1.5
       search_segments: 10         # the design search's chain (the NLP refines on `segments`)
+      # SLSQP's tolerance in the search: 1e-5 ends it after 25 iterations, not 47 (ground.yaml,
+      # 130 s instead of 255 s under load); the NLP after it reaches the same optimum (J 3.3752126)
+      search_ftol: 1.0e-5
       # the pulley's inertia in the NLP: without it c_p dxs/dt = F_w - ks xs + F_stop (with a
       # taut tether the pulley is a lightly damped mode near 90 rad/s, which h = 0.2 s cannot
       # resolve; the validation model keeps it)
@@ -111,9 +115,12 @@ solver:
   # design search's trajectory): IPOPT's default bound push (1 % of a range) would move the
   # design variables that the search left at their bounds and break that start (infeasibility
   # 3.2 instead of 0.04 on ground_short.yaml, then 300 iterations without converging; 74 and
-  # Solve_Succeeded with these)
+  # Solve_Succeeded with these). mu_init 1e-6 (1e-3 on ground.yaml): from the searched design
+  # (five of six design variables at a bound) a barrier of 1e-3 pushed the first steps 8 away
+  # from feasibility (start 0.3) and IPOPT wandered 60 iterations at infeasibility 100; with
+  # 1e-6 the same start converges in 28 iterations
   ipopt: {tol: 1.0e-6, max_iter: 1000, linear_solver: spral, bound_push: 1.0e-8,
-          bound_frac: 1.0e-8, mu_init: 1.0e-3}
+          bound_frac: 1.0e-8, mu_init: 1.0e-6}
 # The NLP is solved in warm-started stages (codesign_ocp/strategies/continuation.py): first the
 # problem's own design search (`design_search: hook`: single shooting over the six design
 # variables with CVODES sensitivities, the chain at rest solved inside the model), then the NLP

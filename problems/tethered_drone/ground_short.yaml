@@ -23,6 +23,9 @@ model:
       # the validation model dips below the chain at rest by its waves: 0.23 m measured)
       clearance_margin: 0.5
       search_segments: 10         # the design search's chain (the NLP refines on `segments`)
+      # SLSQP's tolerance in the search: 1e-5 ends it after 25 iterations, not 47 (ground.yaml,
+      # 130 s instead of 255 s under load); the NLP after it reaches the same optimum (J 3.3752126)
+      search_ftol: 1.0e-5
       # the pulley's inertia in the NLP: without it c_p dxs/dt = F_w - ks xs + F_stop (with a
       # taut tether the pulley is a lightly damped mode near 90 rad/s, which h = 0.2 s cannot
       # resolve; the validation model keeps it)
@@ -95,9 +98,11 @@ solver:
   # design search's trajectory): IPOPT's default bound push (1 % of a range) would move the
   # design variables that the search left at their bounds and break that start (infeasibility
   # 3.2 instead of 0.04 on ground_short.yaml, then 300 iterations without converging; 74 and
-  # Solve_Succeeded with these)
+  # Solve_Succeeded with these). mu_init 1e-6: the start is nearly optimal; on ground.yaml the
+  # final NLP took 51 iterations with 1e-3 and 8 with 1e-6 (same optimum, J 3.37521), and on
+  # above_ground.yaml 1e-3 did not converge (see there)
   ipopt: {tol: 1.0e-6, max_iter: 1000, linear_solver: spral, bound_push: 1.0e-8,
-          bound_frac: 1.0e-8, mu_init: 1.0e-3}
+          bound_frac: 1.0e-8, mu_init: 1.0e-6}
 # As ground.yaml: the problem's design search (single shooting over the six design variables),
 # then the NLP at the searched design, then the full NLP (codesign_ocp/strategies/continuation.py).
 strategy:

@@ -54,6 +54,8 @@ class DroneProblemConfig:
     # segments of the single-shooting search's chain at rest (3x faster at 10 than at 51,
     # the cost within 0.01 %: the NLP refines the design on its own chain)
     search_segments: int = 10
+    #: SLSQP's tolerance in the design search (the NLP after it converges the rest)
+    search_ftol: float = 1e-7
 
     def __post_init__(self) -> None:
         if self.tether_model not in TETHER_MODELS:
@@ -65,6 +67,10 @@ class DroneProblemConfig:
             raise ValueError(f"N: a positive integer is needed, got {self.N}")
         if not self.sharpness > 0:
             raise ValueError(f"sharpness: must be positive, got {self.sharpness}")
+        if isinstance(self.search_ftol, bool) or not (
+            isinstance(self.search_ftol, int | float) and self.search_ftol > 0
+        ):
+            raise ValueError(f"search_ftol: must be a positive number, got {self.search_ftol!r}")
         if not self.clearance_margin >= 0:
             raise ValueError(f"clearance_margin: must be >= 0, got {self.clearance_margin}")
         p = self.params

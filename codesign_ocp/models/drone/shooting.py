@@ -108,7 +108,7 @@ class ShootingObjective:
         rtol: float = 1e-6,
         atol: float = 1e-7,
         failure_cost: float = 1e3,
-        max_num_steps: int = 20000,
+        max_num_steps: int = 2000,
         sample_dt: float | None = None,
     ) -> None:
         self.cfg = cfg
@@ -159,9 +159,11 @@ class ShootingObjective:
         zf = out["zf"] if loop.nz else ca.MX(0, n_out)
         margins = ca.vec(m.map(n_out)(out["xf"], zf, ca.repmat(d, 1, n_out),
                                       ca.DM(fl.sample(self.t_samples).T)))  # fmt: skip
-        self.fun = ca.Function(
-            "J", [d, u0], [J, ca.jacobian(J, d), margins, ca.jacobian(margins, d)]
-        )
+        # one Jacobian of cost and margins together: one forward-sensitivity integration
+        # (two jacobian calls integrated the sensitivities twice)
+        both = ca.vertcat(J, margins)
+        jac = ca.jacobian(both, d)
+        self.fun = ca.Function("J", [d, u0], [J, jac[0, :], margins, jac[1:, :]])
         unknown, _, _ = loop.rest_roles
         xr, zr = loop.rest_state(cfg.initial_design_vector(), fl.start())
         self.u0 = np.r_[xr[unknown], zr]
@@ -169,7 +171,7 @@ class ShootingObjective:
         self.failure_cost = float(failure_cost)
         self.evaluations = 0
         self.failures = 0
-        self.history: list[tuple[np.ndarray, float]] = []
+        self.history: list[tuple[np.ndarray, float, bool]] = []
         self._last: tuple[np.ndarray, tuple] | None = None
 
     def evaluate(self, d: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
@@ -188,7 +190,8 @@ class ShootingObjective:
             self.failures += 1
             n, nm = len(self.names), self.n_margins
             J, g, c, dc = self.failure_cost, np.zeros(n), -np.ones(nm), np.zeros((nm, n))
-        self.history.append((d.copy(), J))
+        # (design, cost, whether the simulation held every sampled limit)
+        self.history.append((d.copy(), J, bool(ok and np.all(c >= -1e-6))))
         self._last = (d.copy(), (J, g, c, dc))
         return J, g, c, dc
 
@@ -204,6 +207,7 @@ def single_shooting(
     start: np.ndarray | None = None,
     free: tuple[str, ...] | None = None,
     objective: ShootingObjective | None = None,
+    ftol: float = 1e-7,
 ) -> StagedResult:
     """SLSQP over the design variables `free` (default: all; the others fixed at `start`,
     default the initial design) with gradients from forward sensitivities; the bounds, the
@@ -245,22 +249,32 @@ def single_shooting(
         J, gr = obj(full(z))
         return J, gr[idx] * span[idx]
 
+    def feasible(d: np.ndarray, tol: float = 1e-6) -> bool:
+        inside = np.all(d >= lo - tol) and np.all(d <= hi + tol)
+        return bool(inside and np.all(np.array(gf(d)[0]).ravel() >= -tol))
+
     z0 = (d_start[idx] - lo[idx]) / span[idx]
     res = minimize(
         f, z0, jac=True, method="SLSQP", bounds=[(0, 1)] * len(idx), constraints=cons,
-        options={"maxiter": maxiter, "ftol": 1e-7},
+        options={"maxiter": maxiter, "ftol": ftol},
     )  # fmt: skip
-    d = full(res.x)
+    d, J, status = full(res.x), float(res.fun), str(res.message)
+    d = np.concatenate([station.project_design(d[j : j + 6]) for j in range(0, len(d), 6)])
+    if not feasible(d):  # SLSQP may end outside its constraints: the best point that is not
+        kept = [(Jh, dh) for dh, Jh, ok in obj.history[n0:] if ok and feasible(dh)]
+        if kept:
+            J, d = min(kept, key=lambda e: e[0])
+            status += " (its last point infeasible: the best feasible design evaluated)"
     return StagedResult(
         dict(zip(names, map(float, d))),
-        float(res.fun),
+        J,
         bool(res.success),
         [
             {
                 "stage": "SLSQP over " + ", ".join(free),
-                "status": str(res.message),
+                "status": status,
                 "success": bool(res.success),
-                "objective": float(res.fun),
+                "objective": J,
                 "iterations": int(res.nit),
                 "simulations": obj.evaluations - n0,
                 "failed_simulations": obj.failures - f0,
@@ -301,7 +315,7 @@ def shooting_search(cfg: DroneProblemConfig, parameters: dict) -> dict:
     iterations from the initial design), and the model's trajectory at the design found as
     the NLP's start."""
     k = float(parameters.get("sharpness", cfg.sharpness))
-    res = single_shooting(cfg, sharpness=k)
+    res = single_shooting(cfg, sharpness=k, ftol=cfg.search_ftol)
     d = np.array([res.design[n] for n in cfg.design_names()])
     loop = cfg.nlp_loop(k)
     x0, _ = rest_state(cfg, design_vector(d, cfg.design_names()), k)
