@@ -70,9 +70,13 @@ def test_sequential_and_codesign_by_shooting_on_the_first_leg():
     j0 = ShootingObjective(cfg)(cfg.design.vector)[0]
     seq = sequential_design(cfg)
     co = single_shooting(cfg)
-    assert seq.success and co.success
-    # the plant phase keeps the initial gains; the co-design is at least as good as both
-    assert seq.design["KINT"] != cfg.design.KINT and seq.stages[0]["objective"] < j0
+    assert co.success and seq.stages[1]["success"]
+    # with the initial gains no plant keeps the tether 1 m off the ground near the base on this
+    # leg (0.6 m short at the plant phase's end): that phase says so instead of succeeding
+    assert not seq.stages[0]["success"] and not seq.success
+    # (it trades cost for clearance: above j0); the gains then move, and the co-design is at
+    # least as good as the sequential design, both better than the initial design
+    assert seq.design["KINT"] != cfg.design.KINT
     assert co.objective <= seq.objective + 1e-6 < j0
 
 

@@ -11,7 +11,7 @@
 - ``nlp``: ``tether`` (quasi_static | dynamic), ``segments``, ``N``, ``sharpness``, ``stops``,
   ``per_station`` (one design per station instead of one shared design), ``clearance_margin``
   (the NLP keeps this much more ground clearance than the limit, 0.5 m), ``search_segments``
-  (of the single-shooting search's chain, 10), ``search_ftol`` (SLSQP's tolerance there, 1e-7).
+  (of the single-shooting search's chain, 10), ``search_ftol`` (SLSQP's tolerance there, 1e-5).
 - ``validation``: ``segments`` (51), ``N`` (output intervals of the simulation), ``flight``
   (the flight of ``mode: validation``: ``long`` or ``codesign``).
 - ``quad``, ``tether``, ``station``, ``controller``, ``weights``: the physical constants, by the
@@ -231,7 +231,7 @@ def parse_options(options: dict | None) -> tuple[str, DroneProblemConfig, dict]:
             clearance_margin=float(nlp.get("clearance_margin", 0.5)),
             validation_segments=val.get("segments", 51),
             search_segments=nlp.get("search_segments", 10),
-            search_ftol=nlp.get("search_ftol", 1e-7),
+            search_ftol=nlp.get("search_ftol", 1e-5),
             pulley_inertia=nlp.get("pulley_inertia", False),
         )
     except ValueError as e:

@@ -54,8 +54,10 @@ class DroneProblemConfig:
     # segments of the single-shooting search's chain at rest (3x faster at 10 than at 51,
     # the cost within 0.01 %: the NLP refines the design on its own chain)
     search_segments: int = 10
-    #: SLSQP's tolerance in the design search (the NLP after it converges the rest)
-    search_ftol: float = 1e-7
+    #: SLSQP's tolerance in the design search and the shooting yardsticks (the NLP after the
+    #: search converges the rest); below 1e-5 SLSQP meets the simulations' noise (CVODES
+    #: rtol 1e-6) and ends in "positive directional derivative for linesearch"
+    search_ftol: float = 1e-5
 
     def __post_init__(self) -> None:
         if self.tether_model not in TETHER_MODELS:

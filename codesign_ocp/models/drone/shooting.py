@@ -207,7 +207,7 @@ def single_shooting(
     start: np.ndarray | None = None,
     free: tuple[str, ...] | None = None,
     objective: ShootingObjective | None = None,
-    ftol: float = 1e-7,
+    ftol: float | None = None,
 ) -> StagedResult:
     """SLSQP over the design variables `free` (default: all; the others fixed at `start`,
     default the initial design) with gradients from forward sensitivities; the bounds, the
@@ -256,7 +256,7 @@ def single_shooting(
     z0 = (d_start[idx] - lo[idx]) / span[idx]
     res = minimize(
         f, z0, jac=True, method="SLSQP", bounds=[(0, 1)] * len(idx), constraints=cons,
-        options={"maxiter": maxiter, "ftol": ftol},
+        options={"maxiter": maxiter, "ftol": ftol or cfg.search_ftol},
     )  # fmt: skip
     d, J, status = full(res.x), float(res.fun), str(res.message)
     d = np.concatenate([station.project_design(d[j : j + 6]) for j in range(0, len(d), 6)])
@@ -315,7 +315,7 @@ def shooting_search(cfg: DroneProblemConfig, parameters: dict) -> dict:
     iterations from the initial design), and the model's trajectory at the design found as
     the NLP's start."""
     k = float(parameters.get("sharpness", cfg.sharpness))
-    res = single_shooting(cfg, sharpness=k, ftol=cfg.search_ftol)
+    res = single_shooting(cfg, sharpness=k)
     d = np.array([res.design[n] for n in cfg.design_names()])
     loop = cfg.nlp_loop(k)
     x0, _ = rest_state(cfg, design_vector(d, cfg.design_names()), k)
