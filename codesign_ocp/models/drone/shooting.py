@@ -260,20 +260,22 @@ def single_shooting(
     )  # fmt: skip
     d, J, status = full(res.x), float(res.fun), str(res.message)
     d = np.concatenate([station.project_design(d[j : j + 6]) for j in range(0, len(d), 6)])
+    success = bool(res.success)
     if not feasible(d):  # SLSQP may end outside its constraints: the best point that is not
-        kept = [(Jh, dh) for dh, Jh, ok in obj.history[n0:] if ok and feasible(dh)]
-        if kept:
-            J, d = min(kept, key=lambda e: e[0])
-            status += " (its last point infeasible: the best feasible design evaluated)"
+        seen = [(Jh, dh, ok) for dh, Jh, ok in obj.history[n0:] if feasible(dh)]
+        kept = [e for e in seen if e[2]] or seen  # within the limits too, if any
+        J, d = min(kept, key=lambda e: e[0])[:2] if kept else (obj(d_start)[0], d_start)
+        status += " (its last point outside the design constraints: the best design evaluated)"
+        success = False
     return StagedResult(
         dict(zip(names, map(float, d))),
         J,
-        bool(res.success),
+        success,
         [
             {
                 "stage": "SLSQP over " + ", ".join(free),
                 "status": status,
-                "success": bool(res.success),
+                "success": success,
                 "objective": J,
                 "iterations": int(res.nit),
                 "simulations": obj.evaluations - n0,
