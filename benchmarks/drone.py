@@ -86,12 +86,13 @@ def brief(records: dict) -> str:
     )  # fmt: skip
 
 
-def ipopt_profile(stats: dict) -> dict:
+def ipopt_profile(stats: dict, wall_s: float | None = None) -> dict:
     """Wall time of IPOPT's callbacks (function and derivative evaluations) against the rest
-    (linear solver and algorithm), from CasADi's solver statistics."""
+    (linear solver and algorithm), from CasADi's solver statistics; the solve's total from
+    `wall_s` when the statistics lack it (a solve through the Solver's iteration callback)."""
     keys = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
     calls = {k: float(stats.get(f"t_wall_{k}", 0.0)) for k in keys}
-    total = float(stats.get("t_wall_total", 0.0))
+    total = float(stats.get("t_wall_total") or wall_s or 0.0)
     return {
         "iterations": int(stats.get("iter_count", 0)),
         "total_s": total,
@@ -120,7 +121,7 @@ def codesign(spec, cfg) -> tuple[dict, dict]:
         "stages": res.stages,
         "nlp_objective": sol.objective,
         "design": sol.design,
-        "final_nlp_profile": ipopt_profile(sol.stats),
+        "final_nlp_profile": ipopt_profile(sol.stats, res.stages[-1].get("time_solve_s")),
     }
     search = [s for s in res.stages if s["stage"].startswith("design search")]
     if search:
