@@ -147,3 +147,18 @@ TWO_LONG = flight(
     [(20, 0, 20), (35, 15, 45), (40, -10, 55), (25, 5, 10), (30, 0, 40), (20, 0, 20)],
     [(-10, 5, 30), (-25, 25, 60), (-30, 10, 80), (-15, 20, 40), (-20, 30, 70), (-10, 5, 30)],
 )
+#: a chain of three drones [R] (not in the thesis or SPEC: chosen for the N = 3 checks):
+#: drones 1 and 2 as in §5, drone 3 beyond drone 2 (x < -30 m), 20-32 m from it, so that
+#: tether 3 pulls drone 2 against tether 2's pull towards drone 1
+THREE_CODESIGN = flight(
+    "codesign",
+    _T60,
+    *(r.waypoints for r in TWO_CODESIGN.references),
+    [(-35, 0, 35), (-50, 20, 60), (-50, 0, 75), (-35, 25, 50)],
+)
+THREE_LONG = flight(
+    "long",
+    _T200,
+    *(r.waypoints for r in TWO_LONG.references),
+    [(-35, 0, 35), (-55, 25, 70), (-50, 0, 85), (-35, 15, 45), (-40, 35, 80), (-35, 0, 35)],
+)

@@ -29,7 +29,7 @@ from .quadcopter import QuadParams, rigid_body_rhs, rotor_imbalance, rotor_speed
 from .station import DESIGN_NAMES, StationParams
 from .switching import EXACT, Num, Switching
 from .tether import TetherForces, TetherParams
-from .tether_parts import LumpedTether
+from .tether_parts import LumpedTether, TetherAtRest
 
 DRONE_STATES = (
     "X", "Y", "Z", "vX", "vY", "vZ", "phi", "theta", "psi", "p_rate", "q_rate", "r_rate",
@@ -107,6 +107,7 @@ class TetherModel(Protocol):
     def evaluate(
         self, xi, z, anchor_pos, anchor_vel, end_pos, end_vel, l_free, switching
     ) -> TetherForces: ...
+    def anchor_acceleration(self, anchor_pos: Num, end_pos: Num, anchor_acc: Num) -> Num: ...
 
 
 def drone_closed_loop(
@@ -238,7 +239,7 @@ class ClosedLoop:
             )  # fmt: skip
             st = station.station_rhs(xst, ca.norm_2(tf.f_anchor), dk, p.station, self.switching)
             links.append((tf, st))
-        xdot, f_drone = [], []
+        xdot, f_drone, acc = [], [], []
         for k in range(1, self.n_drones + 1):
             f_ext = links[k - 1][0].f_end
             if k < self.n_drones:  # the station it carries is pulled by the next tether
@@ -249,13 +250,23 @@ class ClosedLoop:
                 p.drone_quad(k), self.switching,
             )  # fmt: skip
             tf, st = links[k - 1]
-            xdot += [xd_dot, st.s_dot, tf.xi_dot]
+            xi_dot = tf.xi_dot
+            if k > 1:  # tether states relative to an accelerating anchor (drone k - 1)
+                xi_dot = xi_dot - self.tether.anchor_acceleration(
+                    drones[k - 2][0:3], drones[k - 1][0:3], acc[-1]
+                )
+            acc.append(xd_dot[3:6])
+            xdot += [xd_dot, st.s_dot, xi_dot]
         col = lambda key: ca.vertcat(*[getattr(st, key) for _, st in links])  # noqa: E731
         return {
             "xdot": ca.vertcat(*xdot),
             "residual": ca.vertcat(*[tf.residual for tf, _ in links]),
             "f_drone": ca.vertcat(*f_drone),  # net tether force on each drone
             "f_base": links[0][0].f_anchor,
+            # each tether's force on its anchor (the base, or the station on drone k - 1) and
+            # on its drone: the tensions at both ends
+            "f_anchor": ca.vertcat(*[tf.f_anchor for tf, _ in links]),
+            "f_end": ca.vertcat(*[tf.f_end for tf, _ in links]),
             "tension": ca.vertcat(*[tf.tension for tf, _ in links]),
             "tension_max": ca.vertcat(*[ca.mmax(tf.tension) for tf, _ in links]),
             "clearance": ca.vertcat(*[tf.clearance for tf, _ in links]),
@@ -314,7 +325,8 @@ class ClosedLoop:
         sig = self.signals(x, z, d, r)
         args, names = [x, z, d, r], ["x", "z", "design", "ref"]
         limits = self.path_limits(x, sig, d)
-        keys = ["f_drone", "f_base", "tension_max", "torque", "error", "f_stop", "clearance"]
+        keys = ["f_drone", "f_base", "f_anchor", "f_end", "tension_max", "torque", "error",
+                "f_stop", "clearance"]  # fmt: skip
         return {
             "ode": ca.Function("ode", args, [sig["xdot"]], names, ["xdot"]),
             "residual": ca.Function("residual", args, [sig["residual"]], names, ["g"]),
@@ -436,13 +448,38 @@ class ClosedLoop:
 
     def rest_guess(self, design: np.ndarray, p_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A start for the rest state: drones at their references, level, each tether at rest
-        with the free length that balances its spring in the middle of zone II."""
-        p = self.params
+        with the free length that balances its spring in the middle of zone II.
+
+        Lumped (dynamic) tethers: the drones, stations and free lengths where the same loop
+        with its tethers at rest settles (a few unknowns per tether, converging from the
+        references), each chain at rest between them. From the references, the stiff chains'
+        Newton diverges once one drone is pulled by two tethers (N > 1): each drone settles
+        off its reference by about the pull / 20 N/m, and a chain of 10^5 N/m springs
+        linearised at the wrong ends steps far outside."""
+        p, b = self.params, self.blocks
+        if self.tether.kind == "dynamic":
+            chain = ClosedLoop(
+                p, TetherAtRest(p.tether, self.tether.segments), Switching("smooth", 1e3)
+            )
+            settled, _ = chain.rest_state(design, p_ref)
+            x0, z0 = np.zeros(self.nx), []
+            anchor = np.asarray(p.base, float)
+            for k in range(1, self.n_drones + 1):
+                for part in ("drone", "station"):
+                    x0[b[f"{part}{k}"]] = settled[chain.blocks[f"{part}{k}"]]
+                end = x0[b[f"drone{k}"].start : b[f"drone{k}"].start + 3]
+                i = b[f"station{k}"].start
+                d = end - anchor
+                span, rise = float(np.hypot(d[0], d[1])), float(d[2])
+                xi, zk = self.tether.rest_guess(span, rise, x0[i] + x0[i + 2], float(anchor[2]))
+                x0[b[f"tether{k}"]] = xi
+                z0.append(zk)
+                anchor = end.copy()
+            return x0, np.concatenate(z0)
         x0, z0 = np.zeros(self.nx), []
         anchor = np.asarray(p.base, float)
         for k in range(1, self.n_drones + 1):
             dk = design[6 * (k - 1) : 6 * k]
-            b = self.blocks
             x0[b[f"drone{k}"].start : b[f"drone{k}"].start + 3] = p_ref[k - 1]
             span, rise, l_free = balanced_link(dk, anchor, p_ref[k - 1], p, self.tether)
             xs = float(self.zone_middle(dk, l_free))

@@ -235,6 +235,15 @@ def tether_dynamics(
     )
 
 
+def anchor_frame_term(anchor_acc: Num, anchor_pos: Num, end_pos: Num, n_segments: int) -> Num:
+    """The anchor's acceleration in the node states' coordinates (planar, relative to the
+    anchor): the term to subtract from ξ̇ when the anchor accelerates (a drone carrying the
+    station). The rotation of the plane about the vertical is neglected, as in (3.16)."""
+    axis = plane_axis(anchor_pos, end_pos)
+    node = ca.vertcat(0, ca.dot(anchor_acc, axis), 0, anchor_acc[2])
+    return ca.repmat(node, n_segments - 1, 1)
+
+
 @dataclass(frozen=True)
 class TetherForces:
     """What a tether model gives the closed loop at one instant (any representation)."""

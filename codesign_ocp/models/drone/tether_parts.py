@@ -35,6 +35,7 @@ from .switching import Num, Switching
 from .tether import (
     TetherForces,
     TetherParams,
+    anchor_frame_term,
     catenary_start,
     check_segments,
     clearance,
@@ -208,6 +209,10 @@ class TetherAtRest:
             gap,
         )
 
+    def anchor_acceleration(self, anchor_pos: Num, end_pos: Num, anchor_acc: Num) -> Num:
+        """None: the chain at rest has no states (its statics holds in any frame)."""
+        return ca.DM(0, 1)
+
     # ---- numbers ------------------------------------------------------------------------
     def solve(
         self, span: float, rise: float, L: float, anchor_z: float = 0.0,
@@ -311,6 +316,10 @@ class LumpedTether:
         dist = ca.sqrt((inner[0, :] - anchor_pos[0]) ** 2 + (inner[1, :] - anchor_pos[1]) ** 2)
         gap = clearance(dist, inner[2, :], self.params, switching)
         return TetherForces(out.xi_dot, ca.SX(0, 1), out.f_anchor, out.f_end, out.tension.T, gap)
+
+    def anchor_acceleration(self, anchor_pos: Num, end_pos: Num, anchor_acc: Num) -> Num:
+        """The accelerating anchor's term in the node states' derivative (relative states)."""
+        return anchor_frame_term(anchor_acc, anchor_pos, end_pos, self.segments)
 
     def rest_guess(
         self, span: float, rise: float, l_free: float, anchor_z: float = 0.0
