@@ -128,9 +128,7 @@ def test_two_drones_hover_at_rest_with_both_tethers_in_static_equilibrium():
     _, u = rotor_speeds(u_cmd, qp)
     thrust = np.array(ca.evalf(rotation_matrix(*xd[6:9])[:, 2] * u[0])).ravel()
     tethers = f_end[0:3] + f_anchor[3:6]
-    np.testing.assert_allclose(
-        thrust + tethers, [0.0, 0.0, qp.md * qp.g], atol=1e-6 * qp.md * qp.g
-    )
+    np.testing.assert_allclose(thrust + tethers, [0.0, 0.0, qp.md * qp.g], atol=1e-6 * qp.md * qp.g)
     assert np.linalg.norm(tethers) > 20.0  # a real load: both tethers pull
     assert np.array(sig["f_drone"]).ravel()[0:3] == pytest.approx(tethers, abs=1e-9)
     # each tether against the elastic catenary between its settled ends (its free length)

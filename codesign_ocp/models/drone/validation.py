@@ -86,6 +86,7 @@ def simulation_cases(
     """``codesign simulate`` of a drone problem: the design (default: the initial one) flown by
     the validation model over the named flight (default: every flight) from its rest state;
     records, trajectories, and the flight figures in ``folder/figures``."""
+    from .chain_figures import chain_figures
     from .figures import flight_figures
 
     flights = cfg.flights()
@@ -105,4 +106,6 @@ def simulation_cases(
             "controls": {},
         }
         flight_figures({name: res}, Path(folder) / "figures", prefix=f"{name}_")
+        if res.loop.n_drones > 1:
+            chain_figures({name: res}, Path(folder) / "figures", prefix=f"{name}_")
     return {"design": v["design"], "records": records, "trajectories": trajectories}

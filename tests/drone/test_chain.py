@@ -1,0 +1,188 @@
+"""Two drones and a chain of N as problems (SPEC §5): the YAML files, the co-design NLP of
+any N, shared against per-station designs, the validation records per drone and station,
+and bad input (fast: short flights, coarse grids and tethers)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codesign_ocp.cli import main
+from codesign_ocp.io.loader import load_problem
+from codesign_ocp.models.drone.component import parse_options
+from codesign_ocp.models.drone.config import DroneProblemConfig
+from codesign_ocp.models.drone.flights import THREE_CODESIGN, TWO_CODESIGN, flight
+from codesign_ocp.models.drone.problem import build_problem
+from codesign_ocp.models.drone.shooting import ShootingObjective
+from codesign_ocp.models.drone.station import StationDesign, StationParams
+from codesign_ocp.models.drone.system import SystemParams
+from codesign_ocp.models.drone.tether import TetherParams
+from codesign_ocp.models.drone.validation import validation_record
+from codesign_ocp.nlp import TranscribedNLP
+
+ROOT = Path(__file__).resolve().parents[2]
+TWO = ROOT / "problems" / "tethered_drone" / "two_drones.yaml"
+THREE = ROOT / "problems" / "tethered_drone" / "three_drones.yaml"
+ABOVE = ROOT / "problems" / "tethered_drone" / "above_ground.yaml"
+COARSE = ["model.options.nlp.N=6", "model.options.nlp.segments=5"]
+D0 = StationDesign().vector
+
+
+def first_leg(fl, t_end: float, name: str = "leg"):
+    """The flight's references up to t_end, as a flight of two waypoints per drone."""
+    ends = [r.sample(np.array([t_end]))[0][0] for r in fl.references]
+    return flight(name, (0.0, t_end), *[[r.waypoints[0], e] for r, e in
+                                        zip(fl.references, ends)])  # fmt: skip
+
+
+def chain_config(n: int, **kw) -> DroneProblemConfig:
+    fl = TWO_CODESIGN if n <= 2 else THREE_CODESIGN
+    p = SystemParams(tether=TetherParams(ground_z=0.0), base=(0.0, 0.0, 30.0), n_drones=n,
+                     station=StationParams(adaptive_thresholds=True))  # fmt: skip
+    refs = fl.references[:n]
+    short = first_leg(type(fl)(fl.name, refs), 4.0, "codesign")
+    kw = {"flight": short, "long_flight": None, "N": 8, "segments": 5, **kw}
+    return DroneProblemConfig(params=p, **kw)
+
+
+def test_the_files_load_and_their_nlps_build(capsys):
+    """two_drones.yaml (the co-design) and three_drones.yaml (simulation; its NLP builds)."""
+    for f, n in ((TWO, 2), (THREE, 3)):
+        assert main(["check", str(f), *[a for s in COARSE for a in ("--set", s)]]) == 0
+        out = capsys.readouterr().out
+        assert f"{17 * n} states, {3 * n} algebraics" in out and "6 design variables" in out
+    spec = load_problem(TWO)
+    _, cfg, vopts = parse_options(spec.config["model"]["options"])
+    assert cfg.params.n_drones == 2 and cfg.params.base == (0.0, 0.0, 30.0)
+    assert cfg.params.station.adaptive_thresholds and not cfg.per_station
+    assert cfg.flight.start().tolist() == [[20, 0, 20], [-10, 5, 30]]  # SPEC §5
+    assert cfg.long_flight.duration == 200.0 and vopts["segments"] == 51
+
+
+def test_the_nlp_grows_linearly_in_the_number_of_drones():
+    """States, unknowns, variables and constraints per drone are the same for N = 1, 2, 3."""
+    sizes = []
+    for n in (1, 2, 3):
+        nlp = TranscribedNLP(build_problem(chain_config(n)), "radau", 3)
+        sizes.append(nlp.sizes())
+        assert nlp.nx == 17 * n and len(nlp.designs) == 6 and nlp.nw == 6 * n  # references
+    for key in ("n_variables", "n_constraints"):
+        v = [s[key] for s in sizes]
+        assert v[2] - v[1] == v[1] - v[0] > 0
+
+
+def test_one_drone_in_the_two_drone_file_is_the_above_ground_problem():
+    """N = 1 is the single drone: two_drones.yaml with one drone and the §4 flights poses the
+    NLP of above_ground.yaml (same names, sizes and rest state)."""
+    above = load_problem(ABOVE, COARSE)
+    fl = above.config["model"]["options"]["flights"]
+    sets = [*COARSE, "model.options.configuration.drones=1",
+            f"model.options.flights.codesign={json.dumps(fl['codesign'])}",
+            f"model.options.flights.long={json.dumps(fl['long'])}"]  # fmt: skip
+    one = load_problem(TWO, sets)
+    a, b = (TranscribedNLP(s.problem, **s.transcription) for s in (above, one))
+    assert a.sizes() == b.sizes()
+    assert [v.name for v in a.states] == [v.name for v in b.states]
+    assert "X" in [v.name for v in b.states]
+    ia, ib = (np.array([v.init for v in n.states], float) for n in (a, b))
+    np.testing.assert_allclose(ib, ia, rtol=1e-12, atol=1e-12)
+
+
+def test_per_station_designs_name_each_station_and_agree_with_the_shared_design():
+    """Per-station designs: 12 design variables xsmax_1 ... XII_2 with their threshold
+    constraints per station. At two equal designs the shooting cost is the shared design's,
+    and the shared gradient is the sum of the two stations' (the chain rule)."""
+    shared, per = chain_config(2), chain_config(2, per_station=True)
+    nlp = TranscribedNLP(build_problem(per), "radau", 3)
+    names = [v.name for v in nlp.designs]
+    assert names == [f"{d}_{k}" for k in (1, 2) for d in ("xsmax", "r", "KINT", "KPROP", "XI",
+                                                          "XII")]  # fmt: skip
+    rows = {nlp.constraints.name(i).split(" at ")[0] for i in range(nlp.g.numel())}
+    assert {"XI_below_XII_1", "XI_below_XII_2"} <= {r.split(" ")[-1] for r in rows} | rows
+    d = np.array([0.4, 0.12, 3.0, 8.0, 0.1, 0.3])
+    Js, gs, _, _ = ShootingObjective(shared).evaluate(d)
+    Jp, gp, _, _ = ShootingObjective(per).evaluate(np.tile(d, 2))
+    assert Jp == pytest.approx(Js, rel=1e-9)
+    np.testing.assert_allclose(gp[:6] + gp[6:], gs, rtol=1e-6, atol=1e-9 * np.abs(gs).max())
+    # the stations matter differently: the gradients of station 1 and 2 are not the same
+    assert np.abs(gp[:6] - gp[6:]).max() > 1e-3 * np.abs(gs).max()
+
+
+def test_validation_records_key_metrics_by_drone_and_station():
+    """summary.json's `validation` of two drones: by flight, `within_limits`, the metrics of
+    drone / station k ending in _k, the designs of both stations."""
+    cfg = chain_config(2, validation_segments=4)
+    cfg.long_flight = first_leg(TWO_CODESIGN, 6.0, "long")
+    rec = validation_record(cfg, dict(zip(cfg.design_names(), D0)))
+    assert list(rec) == ["codesign", "long"]
+    for v in rec.values():
+        assert v["completed"] and isinstance(v["within_limits"], bool) and v["segments"] == 4
+        for k in (1, 2):
+            for key in ("mean_tracking_error", "max_tracking_error", "max_tension", "lt_max",
+                        "xs_max", "stroke_used", "time_zone_III"):  # fmt: skip
+                assert np.isfinite(v["metrics"][f"{key}_{k}"])
+        assert v["station_designs"]["xsmax_2"] == v["design"]["xsmax"] == 0.5
+        json.dumps(v)
+
+
+def test_simulate_flies_the_two_drones(tmp_path, capsys):
+    """`codesign simulate two_drones.yaml --design RUN_DIR --flight long`: the run's design
+    over the long flight (here its first 5 s, 4-segment tethers), the records and the chain
+    figures."""
+    run = tmp_path / "run"
+    run.mkdir()
+    d = dict(xsmax=0.5, r=0.1, KINT=2.0, KPROP=10.0, XI=0.15, XII=0.35)
+    (run / "summary.json").write_text(json.dumps({"design": d}))
+    long = {
+        "times": [0, 5],
+        "drones": [
+            {"waypoints": [[20, 0, 20], [22, 2, 23]]},
+            {"waypoints": [[-10, 5, 30], [-12, 7, 33]]},
+        ],
+    }
+    out = tmp_path / "sim"
+    code = main(["simulate", str(TWO), "--design", str(run), "--flight", "long", "--out",
+                 str(out), "--set", "model.options.validation.segments=4", "--set",
+                 f"model.options.flights.long={json.dumps(long)}"])  # fmt: skip
+    assert code == 0
+    rec = json.loads((out / "summary.json").read_text())["validation"]["long"]
+    assert rec["completed"] and "mean_tracking_error_2" in rec["metrics"]
+    figs = {p.name for p in (out / "figures").iterdir()}
+    assert {"long_chain_positions.png", "long_chain_tensions.png", "long_chain_3d.png"} <= figs
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ("model.options.configuration.drones=0", "configuration.drones"),
+        ("model.options.configuration.drones=-2", "configuration.drones"),
+        ("model.options.configuration.drones=1.5", "configuration.drones"),
+        ("model.options.configuration.drones=3", "flights.codesign.drones"),
+        ("model.options.configuration.station_mass=-1", "configuration.station_mass"),
+        # drone 2's reference out of reach of its tether (100 m) from drone 1's
+        ("model.options.flights.codesign.drones.1.waypoints="
+         "[[-10,5,30],[-20,20,50],[-90,10,70],[-15,25,45]]",
+         "flights.codesign.drones[1].waypoints[2]"),
+        ("model.options.flights.long.drones.1.waypoints=[[-10,5,30],[-25,25,60],[-30,10,80],"
+         "[-15,20,40],[-20,30,70],[-80,5,30]]", "flights.long.drones[1].waypoints[5]"),
+        # drones flying horizons of different lengths
+        ("model.options.flights.codesign.drones.1.times=[0,20,40,50]",
+         "flights.codesign.drones[1].times"),
+        ("model.options.flights.long.drones.0.times=[0,40,80,120,160,190]",
+         "flights.long.drones[1].times"),
+        ("model.options.flights.codesign.drones.1.waypoints=[[-10,5,30],[-20,20,50]]",
+         "flights.codesign.drones[1].waypoints"),
+        ("model.options.flights.codesign.drones.0.waypoints=[[20,0,20],[30,10,40],"
+         "[40,-5,50],[25,5,-1]]", "flights.codesign.drones[0].waypoints[3]"),
+        ("model.options.nlp.per_station=1", "nlp.per_station"),
+    ],
+)  # fmt: skip
+def test_bad_chain_input_is_exit_two_naming_the_key(override, key, capsys):
+    assert main(["check", str(TWO), "--set", override]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "two_drones.yaml" in err
+    assert key in err
