@@ -1,24 +1,35 @@
-"""Tethered-drone co-design benchmark (issue 5): NLP size, build and solve times, validated costs.
+"""Tethered-drone co-design benchmark (issue 10): NLP size, build and solve times, the design
+search alone against the NLP after it, validated costs on both flights, and the old drone NLP
+side by side.
 
-    python benchmarks/drone.py [--file problems/tethered_drone/ground.yaml] [--skip-baseline]
-                               [--skip-sequential] [--figures docs/results/figures]
+    python benchmarks/drone.py [--files ground,above_ground] [--skip sequential,before,...]
+                               [--figures docs/results/figures] [--out results/drone.json]
 
-Runs, from the problem file:
-  1. the simultaneous co-design (continuation strategy: simulation start, trust-region design
-     steps, the file's sharpness) — size (variables, constraints, nnz), build and solve times;
-  2. the sequential design (plant with the initial gains, then the gains), by single shooting;
-  3. the single-shooting baseline (six design variables, closed loop simulated by CVODES inside
-     the objective, gradients from forward sensitivities, SLSQP, the path constraints sampled);
-and validates the initial design and every result with the 51-segment dynamic tether and the
-exact switching law over the co-design flight. Also the 200 s validation flight of the initial
-and the co-designed design. Writes benchmarks/results/drone.json.
+For each configuration file (problems/tethered_drone/<name>.yaml):
+  - initial: the initial design validated on the co-design and the long flight;
+  - search: the design search alone (single shooting, the first stage of the co-design);
+  - codesign: `codesign solve` of the file (the continuation strategy: search, then the NLP),
+    its IPOPT profile (function and derivative evaluations against the rest: linear solver and
+    algorithm), the design validated on both flights;
+  - sequential: plant first with the initial gains, then the gains (single shooting);
+  - for a file with adaptive thresholds: the same with fixed thresholds (the malfunction of
+    SPEC §4 at the initial design, and a co-design with fixed thresholds).
+`before`: the ground co-design of the drone code before this issue (commit fdcc2ae: the chain's
+Newton steps unrolled inside every expression), run from a temporary git worktree of that
+commit in a subprocess, with its IPOPT profile: before and after on this machine in one run.
+Validation = the 51-segment dynamic tether and the exact switching law. The load average is
+recorded beside every timing (this machine has 2 cores, often shared).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import re
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -30,9 +41,20 @@ sys.path.insert(0, str(ROOT))
 from codesign_ocp.io.loader import load_problem  # noqa: E402
 from codesign_ocp.models.drone.component import parse_options  # noqa: E402
 from codesign_ocp.models.drone.shooting import sequential_design, single_shooting  # noqa: E402
-from codesign_ocp.models.drone.validation import summary_entry, validate  # noqa: E402
+from codesign_ocp.models.drone.validation import summary_entry, validate_flights  # noqa: E402
 from codesign_ocp.report.sparsity import nlp_counts  # noqa: E402
 from codesign_ocp.strategies import run_strategy  # noqa: E402
+
+BEFORE = "fdcc2ae"  # the drone code before issue 10
+#: configurations beside the shipped files: name -> (file, overrides). ``ground_as_before``
+#: is ground.yaml without the ground-clearance limit (SPEC §3.4 added it after `before`): the
+#: same problem as `before`, to compare the validated result of the new NLP with the old one
+VARIANTS = {
+    "ground_as_before": (
+        "ground",
+        ["model.options.tether.clearance_radius=1000", "model.options.nlp.clearance_margin=0"],
+    ),
+}
 
 
 def _jsonable(o):
@@ -47,184 +69,199 @@ def _jsonable(o):
     return o
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--file", default=str(ROOT / "problems/tethered_drone/ground.yaml"))
-    ap.add_argument("--set", action="append", default=[])
-    ap.add_argument("--out", default=str(ROOT / "benchmarks/results/drone.json"))
-    ap.add_argument("--skip-baseline", action="store_true")
-    ap.add_argument("--skip-sequential", action="store_true")
-    ap.add_argument("--skip-long-flight", action="store_true")
-    ap.add_argument("--figures", default=None, help="folder for the flight figures")
-    ap.add_argument(
-        "--merge",
-        action="store_true",
-        help="keep the entries of an existing output file that this run skips",
-    )
-    ap.add_argument(
-        "--run",
-        default=None,
-        help="a run folder of `codesign solve FILE --strategy continuation`: take "
-        "the co-design from its summary.json instead of solving again",
-    )
-    args = ap.parse_args(argv)
+def load() -> list[float]:
+    return [round(v, 2) for v in os.getloadavg()]
 
-    spec = load_problem(args.file, args.set)
-    _, cfg, vopts = parse_options(spec.config["model"]["options"])
-    opts = dict(spec.solver_options)
-    out: dict = {
-        "file": str(
-            Path(args.file).relative_to(ROOT) if Path(args.file).is_absolute() else args.file
-        ),
-        "overrides": args.set,
-        "transcription": spec.transcription,
-        "ipopt": opts,
-        "nlp_model": {
-            "tether": cfg.tether_model,
-            "segments": cfg.segments,
-            "catenary_newton_steps": cfg.catenary_newton_steps,
-            "N": cfg.N,
-            "h_s": cfg.flight.duration / cfg.N,
-            "sharpness": cfg.sharpness,
+
+def validated(design, cfg) -> dict:
+    """Validation records of a design on every flight (without trajectories)."""
+    return {k: summary_entry(v) for k, v in validate_flights(design, cfg).items()}
+
+
+def brief(records: dict) -> str:
+    return ", ".join(
+        f"{k} J = {v['cost']:.4f}{'' if v['within_limits'] else ' (LIMITS)'}"
+        if v["completed"] else f"{k}: {v['message']}"
+        for k, v in records.items()
+    )  # fmt: skip
+
+
+def ipopt_profile(stats: dict) -> dict:
+    """Wall time of IPOPT's callbacks (function and derivative evaluations) against the rest
+    (linear solver and algorithm), from CasADi's solver statistics."""
+    keys = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
+    calls = {k: float(stats.get(f"t_wall_{k}", 0.0)) for k in keys}
+    total = float(stats.get("t_wall_total", 0.0))
+    return {
+        "iterations": int(stats.get("iter_count", 0)),
+        "total_s": total,
+        "evaluations_s": sum(calls.values()),
+        "by_function_s": calls,
+        "linear_solver_and_algorithm_s": total - sum(calls.values()),
+        "per_iteration_s": total / max(int(stats.get("iter_count", 0)), 1),
+    }
+
+
+def codesign(spec, cfg) -> tuple[dict, dict]:
+    """The file's own strategy (as `codesign solve`): the result and the final design."""
+    t = time.perf_counter()
+    res = run_strategy(spec.strategy, spec.problem, spec.transcription, spec.solver_options,
+                       **{**spec.strategy_options, "validate": False})  # fmt: skip
+    total = time.perf_counter() - t
+    sol = res.solution
+    out = {
+        "load_before": load(),
+        "status": res.status,
+        "success": res.success,
+        "iterations": res.iterations,
+        "nlp": nlp_counts(sol.nlp),
+        "time_build_s": sol.nlp.time_build_s,
+        "time_total_s": total,
+        "stages": res.stages,
+        "nlp_objective": sol.objective,
+        "design": sol.design,
+        "final_nlp_profile": ipopt_profile(sol.stats),
+    }
+    search = [s for s in res.stages if s["stage"].startswith("design search")]
+    if search:
+        out["time_search_s"] = float(search[0].get("time_solve_s") or 0.0)
+        out["time_nlp_s"] = total - out["time_search_s"]
+    out["validated"] = validated(sol.design, cfg)
+    out["load_after"] = load()
+    return out, sol.design
+
+
+def before(rev: str = BEFORE) -> dict:
+    """The ground co-design of revision `rev` in a subprocess from a temporary worktree, with
+    IPOPT's timing statistics of its final solve."""
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = Path(tmp) / "tree"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), rev],
+                       check=True, capture_output=True)  # fmt: skip
+        try:
+            run = Path(tmp) / "run"
+            env = {**os.environ, "PYTHONPATH": str(tree), "OMP_NUM_THREADS": "1"}
+            cmd = [sys.executable, "-m", "codesign_ocp.cli", "solve",
+                   "problems/tethered_drone/ground.yaml", "--out", str(run), "--quiet",
+                   "--set", "solver.ipopt.print_timing_statistics=yes"]  # fmt: skip
+            t = time.perf_counter()
+            subprocess.run(cmd, cwd=tree, env=env, check=False, capture_output=True)
+            wall = time.perf_counter() - t
+            s = json.loads((run / "summary.json").read_text())
+            log = (run / "ipopt.log").read_text()
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)],
+                           check=False, capture_output=True)  # fmt: skip
+    last = log[log.rfind("Timing Statistics") :]
+
+    def seconds(label: str) -> float | None:
+        m = re.search(rf"{label}\.*:\s+([0-9.]+)", last)
+        return float(m.group(1)) if m else None
+
+    return {
+        "revision": rev,
+        "what": "ground.yaml co-design before issue 10: the chain's two unknowns by Newton "
+        "steps unrolled inside every expression (MX, not expanded)",
+        "status": s["status"],
+        "iterations": s["iterations"],
+        "time_build_s": s["time_build_s"],
+        "time_total_s": wall,
+        "nlp_objective": s["objective"],
+        "nlp": s["nlp"],
+        "design": s["design"],
+        "final_nlp_profile": {  # IPOPT's own timing statistics (CPU seconds)
+            "total_s": seconds("OverallAlgorithm"),
+            "evaluations_s": seconds("Function Evaluations"),
+            "lagrangian_hessian_s": seconds(" Lagrangian Hessian"),
+            "constraint_jacobian_s": seconds(" Inequality constraint Jacobian"),
+            "linear_factorization_s": seconds(" LinearSystemFactorization"),
         },
     }
 
-    old = json.loads(Path(args.out).read_text()) if args.merge and Path(args.out).is_file() else {}
+
+def bench_file(name: str, skip: set, figures: str | None) -> dict:
+    file, overrides = VARIANTS.get(name, (name, []))
+    path = ROOT / "problems" / "tethered_drone" / f"{file}.yaml"
+    spec = load_problem(path, overrides)
+    _, cfg, _ = parse_options(spec.config["model"]["options"])
+    out: dict = {"file": str(path.relative_to(ROOT)), "overrides": overrides, "load_start": load()}
+    t = time.perf_counter()
+    out["initial"] = validated(cfg.initial_design_vector(), cfg)
+    print(f"{name}: initial design: {brief(out['initial'])} ({time.perf_counter() - t:.0f} s)",
+          flush=True)  # fmt: skip
+    if "search" not in skip:
+        s = single_shooting(cfg)
+        out["search"] = {"objective": s.objective, "success": s.success, "design": s.design,
+                         "time_s": s.time_s, "stages": s.stages,
+                         "validated": validated(s.design, cfg)}  # fmt: skip
+        print(f"{name}: search alone: J = {s.objective:.4f} in {s.time_s:.0f} s; "
+              f"{brief(out['search']['validated'])}", flush=True)  # fmt: skip
+    out["codesign"], design = codesign(spec, cfg)
+    c = out["codesign"]
+    print(f"{name}: co-design: {c['status']}, {c['iterations']} iterations, "
+          f"{c['time_total_s']:.0f} s (search {c.get('time_search_s', 0):.0f} s), NLP J = "
+          f"{c['nlp_objective']:.4f}; {brief(c['validated'])}", flush=True)  # fmt: skip
+    if "sequential" not in skip:
+        q = sequential_design(cfg)
+        out["sequential"] = {"objective": q.objective, "success": q.success,
+                             "design": q.design, "time_s": q.time_s, "stages": q.stages,
+                             "validated": validated(q.design, cfg)}  # fmt: skip
+        print(f"{name}: sequential: {brief(out['sequential']['validated'])}", flush=True)
+    if cfg.params.station.adaptive_thresholds and "fixed" not in skip:
+        fspec = load_problem(path, [*overrides, "model.options.station.adaptive_thresholds=false"])
+        _, fcfg, _ = parse_options(fspec.config["model"]["options"])
+        out["fixed_thresholds"] = {"initial": validated(fcfg.initial_design_vector(), fcfg)}
+        print(f"{name}: fixed thresholds, initial design: "
+              f"{brief(out['fixed_thresholds']['initial'])}", flush=True)  # fmt: skip
+        out["fixed_thresholds"]["codesign"], _ = codesign(fspec, fcfg)
+        fc = out["fixed_thresholds"]["codesign"]
+        print(f"{name}: co-design with fixed thresholds: {fc['status']}, "
+              f"{fc['time_total_s']:.0f} s; {brief(fc['validated'])}", flush=True)  # fmt: skip
+    if figures:
+        figure_set(name, cfg, design, out, figures)
+    return out
+
+
+def figure_set(name: str, cfg, design, out: dict, folder: str) -> None:
+    """The flight figures of the initial and the co-designed design on both flights, and the
+    threshold figure of the long flight."""
+    from codesign_ocp.models.drone.figures import flight_figures, threshold_figure
+    from codesign_ocp.models.drone.validation import validate
+
+    for flight, fl in cfg.flights().items():
+        runs = {"initial": validate(cfg.initial_design_vector(), cfg, fl)["result"],
+                "co-design": validate(design, cfg, fl)["result"]}  # fmt: skip
+        flight_figures(runs, folder, prefix=f"{name}_{flight}_")
+        threshold_figure(runs, Path(folder) / f"{name}_{flight}_thresholds.png")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--files", default="ground,above_ground")
+    ap.add_argument("--skip", default="", help="comma list of: search, sequential, fixed, before")
+    ap.add_argument("--out", default=str(ROOT / "benchmarks/results/drone.json"))
+    ap.add_argument("--figures", default=None, help="folder for the flight figures")
+    args = ap.parse_args(argv)
+    skip = set(filter(None, args.skip.split(",")))
+    out: dict = {"machine": {"cpus": os.cpu_count(), "load_start": load()}}
+    path = Path(args.out)
 
     def save():
-        for k, v in old.items():
-            out.setdefault(k, v)
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(json.dumps(_jsonable(out), indent=2) + "\n")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(_jsonable(out), indent=2) + "\n")
+        tmp.replace(path)
 
-    init = validate(cfg.design.vector, cfg)
-    out["initial"] = {"validated": summary_entry(init)}
-    print(f"initial design: validated J = {init['cost']:.4f} ({init['time_s']:.1f} s)", flush=True)
-    save()
-
-    # 1. simultaneous co-design (the CLI's `--strategy continuation` on the same file)
-    if args.run:
-        summ = json.loads((Path(args.run) / "summary.json").read_text())
-        design = summ["design"]
-        val = validate(design, cfg)
-        out["codesign"] = {
-            "source": f"{args.run}/summary.json (codesign solve --strategy continuation)",
-            "status": summ["status"],
-            "success": summ["success"],
-            "iterations": summ["iterations"],
-            "nlp": summ["nlp"],
-            "time_build_s": summ["time_build_s"],
-            "time_solve_s": sum(float(st.get("time_solve_s") or 0) for st in summ["stages"]),
-            "time_total_s": summ["time_total_s"],
-            "nlp_objective": summ["objective"],
-            "design": design,
-            "stages": summ["stages"],
-            "validated": summary_entry(val),
-            "relative_difference": (val["cost"] - summ["objective"]) / summ["objective"],
-        }
-        nlp_obj, status, iters, t_total = (
-            summ["objective"],
-            summ["status"],
-            summ["iterations"],
-            summ["time_total_s"],
-        )
-    else:
-        t = time.perf_counter()
-        res = run_strategy(
-            "continuation",
-            spec.problem,
-            spec.transcription,
-            opts,
-            **{**spec.strategy_options, "validate": False},
-        )
-        t_total = time.perf_counter() - t
-        sol = res.solution
-        design = sol.design
-        val = validate(design, cfg)
-        out["codesign"] = {
-            "status": res.status,
-            "success": res.success,
-            "iterations": res.iterations,
-            "nlp": nlp_counts(sol.nlp),
-            "time_build_s": sol.nlp.time_build_s,
-            "time_solve_s": sum(float(st.get("time_solve_s") or 0) for st in res.stages),
-            "time_total_s": t_total,
-            "nlp_objective": sol.objective,
-            "design": design,
-            "stages": res.stages,
-            "validated": summary_entry(val),
-            "relative_difference": (val["cost"] - sol.objective) / sol.objective,
-        }
-        nlp_obj, status, iters = sol.objective, res.status, res.iterations
-    print(
-        f"co-design: {status}, {iters} iterations, {t_total:.0f} s, "
-        f"NLP J = {nlp_obj:.4f}, validated J = {val['cost']:.4f}",
-        flush=True,
-    )
-    save()
-
-    results = {"initial design": init["result"], "co-design": val["result"]}
-    sharp = float(spec.strategy_options.get("values", [cfg.sharpness])[-1])
-    if not args.skip_sequential:
-        seq = sequential_design(cfg, sharpness=sharp)
-        vs = validate(seq.design, cfg)
-        out["sequential"] = {
-            "method": "single shooting: plant with the initial gains, then the gains",
-            "success": seq.success,
-            "objective": seq.objective,
-            "design": seq.design,
-            "time_total_s": seq.time_s,
-            "stages": seq.stages,
-            "validated": summary_entry(vs),
-        }
-        results["sequential"] = vs["result"]
-        print(
-            f"sequential: J = {seq.objective:.4f} in {seq.time_s:.0f} s, validated J = "
-            f"{vs['cost']:.4f}",
-            flush=True,
-        )
+    for name in args.files.split(","):
+        out[name] = bench_file(name, skip, args.figures)
         save()
-    if not args.skip_baseline:
-        bl = single_shooting(cfg, sharpness=sharp)
-        out["single_shooting"] = {
-            "success": bl.success,
-            "objective": bl.objective,
-            "design": bl.design,
-            "time_total_s": bl.time_s,
-            "stages": bl.stages,
-        }
-        try:
-            vb = validate(bl.design, cfg)
-            out["single_shooting"]["validated"] = summary_entry(vb)
-            results["single shooting"] = vb["result"]
-            vtext = f"{vb['cost']:.4f}"
-        except (ValueError, RuntimeError) as e:  # e.g. no static equilibrium to start from
-            out["single_shooting"]["validated"] = {"error": str(e)}
-            vtext = f"not possible ({e})"
-        print(
-            f"single shooting: J = {bl.objective:.4f} in {bl.time_s:.0f} s, validated J = {vtext}",
-            flush=True,
-        )
+    if "before" not in skip:
+        out["before"] = before()
+        b = out["before"]
+        print(f"before ({b['revision']}): {b['status']}, {b['time_total_s']:.0f} s, "
+              f"NLP J = {b['nlp_objective']:.4f}", flush=True)  # fmt: skip
         save()
-    if not args.skip_long_flight:
-        long = {}
-        for label, d in (("initial", cfg.design.vector), ("codesign", design)):
-            t = time.perf_counter()
-            try:
-                v = validate(d, cfg, vopts["flight"], segments=vopts["segments"])
-            except (RuntimeError, ValueError) as e:
-                msg = str(e).strip().splitlines()[-1][:300]
-                long[label] = {"error": msg, "time_s": time.perf_counter() - t}
-                print(f"200 s flight, {label}: failed ({msg})", flush=True)
-                continue
-            long[label] = summary_entry(v)
-            print(f"200 s flight, {label}: J = {v['cost']:.4f} ({v['time_s']:.1f} s)", flush=True)
-        out["validation_flight"] = long
-        save()
-    if args.figures:
-        from codesign_ocp.models.drone.figures import flight_figures
-
-        flight_figures(results, args.figures)
+    out["machine"]["load_end"] = load()
     save()
     return 0
 

@@ -1,0 +1,187 @@
+"""Chain-of-drones benchmark (issue 11, SPEC §5): NLP size and build time for N = 1, 2, 3; the
+two-drone co-design (shared and per-station designs) against the initial and the sequential
+design, validated on both flights; the three-drone chain's long flight.
+
+    python benchmarks/drone_chain.py [--skip size,initial,codesign,per_station,sequential,three]
+                                     [--figures docs/results/figures] [--animation]
+                                     [--out benchmarks/results/drone_chain.json]
+
+- size: the co-design NLP of N = 1 (drone 1 of two_drones.yaml alone, its §5 flights),
+  N = 2 (two_drones.yaml) and N = 3 (three_drones.yaml): the Problem's build (symbolic model,
+  rest state), the NLP's build, variables and constraints; the grid and tethers of the files;
+- initial: the initial design validated on both flights (51-segment tethers, exact law);
+- codesign / per_station: `codesign solve two_drones.yaml` (and with nlp.per_station=true),
+  status, iterations, wall and CPU times (search and NLP), the NLP objective, the design
+  validated on both flights with the metrics per drone and station;
+- sequential: plant first with the initial gains, then the gains (single shooting);
+- three: three_drones.yaml's initial design over its long flight.
+Each record has the load average beside its times (2 shared cores: CPU seconds are the
+steadier measure).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.drone import _jsonable, brief, codesign, load, validated  # noqa: E402
+from codesign_ocp.io.loader import load_problem  # noqa: E402
+from codesign_ocp.models.drone.component import parse_options  # noqa: E402
+from codesign_ocp.models.drone.shooting import sequential_design  # noqa: E402
+from codesign_ocp.nlp import TranscribedNLP  # noqa: E402
+
+FILES = ROOT / "problems" / "tethered_drone"
+TWO, THREE = FILES / "two_drones.yaml", FILES / "three_drones.yaml"
+PART_NAMES = ("size", "initial", "codesign", "per_station", "sequential", "three")
+
+
+def one_drone_overrides() -> list[str]:
+    """two_drones.yaml with drone 1 alone: its §5 flights, no station on it."""
+    spec = load_problem(TWO)
+    flights = spec.config["model"]["options"]["flights"]
+    sets = ["model.options.configuration.drones=1"]
+    for name, fl in flights.items():
+        one = {"times": fl["times"], "waypoints": fl["drones"][0]["waypoints"]}
+        sets.append(f"model.options.flights.{name}={json.dumps(one)}")
+    return sets
+
+
+def size(path: Path, overrides: list[str]) -> dict:
+    """Build times and size of a file's co-design NLP."""
+    t, c = time.perf_counter(), time.process_time()
+    spec = load_problem(path, overrides)
+    t_problem, c_problem = time.perf_counter() - t, time.process_time() - c
+    t, c = time.perf_counter(), time.process_time()
+    nlp = TranscribedNLP(spec.problem, **dict(spec.transcription))
+    return {
+        "load": load(),
+        "time_problem_s": t_problem,
+        "cpu_problem_s": c_problem,
+        "time_build_s": nlp.time_build_s,
+        "cpu_build_s": time.process_time() - c,
+        "n_states": nlp.nx,
+        "n_algebraic": len(spec.problem.algebraics),
+        "n_design": len(nlp.designs),
+        **nlp.sizes(),
+    }
+
+
+def tracking(records: dict) -> dict:
+    """Mean and max tracking error of every drone on every flight [m]."""
+    return {
+        flight: {k: v for k, v in r["metrics"].items() if "tracking_error" in k}
+        for flight, r in records.items()
+    }
+
+
+def solved(path: Path, overrides: list[str]) -> tuple[dict, dict, object]:
+    """The file's co-design (as `codesign solve`), with CPU time and tracking errors."""
+    spec = load_problem(path, overrides)
+    _, cfg, _ = parse_options(spec.config["model"]["options"])
+    c = time.process_time()
+    out, design = codesign(spec, cfg)
+    out["cpu_total_s"] = time.process_time() - c
+    out["tracking"] = tracking(out["validated"])
+    v = out["validated"]["codesign"]
+    if v["cost"] is not None:
+        out["validated_vs_nlp"] = (v["cost"] - out["nlp_objective"]) / out["nlp_objective"]
+    return out, design, cfg
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--skip", default="", help=f"comma list of: {', '.join(PART_NAMES)}")
+    ap.add_argument("--out", default=str(ROOT / "benchmarks/results/drone_chain.json"))
+    ap.add_argument("--figures", default=None, help="folder for the chain figures")
+    ap.add_argument("--animation", action="store_true", help="also the long flight as a GIF")
+    args = ap.parse_args(argv)
+    skip = set(filter(None, args.skip.split(",")))
+    path = Path(args.out)
+    out: dict = json.loads(path.read_text()) if path.is_file() else {}
+    out["machine"] = {"cpus": os.cpu_count(), "load_start": load()}
+
+    def save():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(_jsonable(out), indent=2) + "\n")
+        tmp.replace(path)
+
+    if "size" not in skip:
+        out["size"] = {
+            "1": size(TWO, one_drone_overrides()),
+            "2": size(TWO, []),
+            "3": size(THREE, []),
+        }
+        for n, s in out["size"].items():
+            print(f"N = {n}: {s['n_variables']} variables, {s['n_constraints']} constraints, "
+                  f"build {s['time_build_s']:.2f} s (problem {s['time_problem_s']:.1f} s), "
+                  f"load {s['load'][0]}", flush=True)  # fmt: skip
+        save()
+    spec = load_problem(TWO)
+    _, cfg, _ = parse_options(spec.config["model"]["options"])
+    designs = {"initial": cfg.initial_design_vector()}
+    if "initial" not in skip:
+        t = time.perf_counter()
+        rec = validated(cfg.initial_design_vector(), cfg)
+        out["initial"] = {"validated": rec, "tracking": tracking(rec),
+                          "time_s": time.perf_counter() - t, "load": load()}  # fmt: skip
+        print(f"initial design: {brief(rec)}", flush=True)
+        save()
+    for key, sets in (("codesign", []), ("per_station", ["model.options.nlp.per_station=true"])):
+        if key in skip:
+            continue
+        out[key], design, _ = solved(TWO, sets)
+        designs[key] = design
+        c = out[key]
+        print(f"{key}: {c['status']}, {c['iterations']} iterations, {c['time_total_s']:.0f} s "
+              f"(CPU {c['cpu_total_s']:.0f} s), NLP J = {c['nlp_objective']:.4f}; "
+              f"{brief(c['validated'])}", flush=True)  # fmt: skip
+        save()
+    if "sequential" not in skip:
+        c = time.process_time()
+        q = sequential_design(cfg)
+        rec = validated(q.design, cfg)
+        out["sequential"] = {"objective": q.objective, "success": q.success, "design": q.design,
+                             "time_s": q.time_s, "cpu_s": time.process_time() - c,
+                             "stages": q.stages, "validated": rec, "tracking": tracking(rec),
+                             "load": load()}  # fmt: skip
+        designs["sequential"] = q.design
+        print(f"sequential: {brief(rec)}", flush=True)
+        save()
+    if "three" not in skip:
+        s3 = load_problem(THREE)
+        _, cfg3, _ = parse_options(s3.config["model"]["options"])
+        t = time.perf_counter()
+        rec = validated(cfg3.initial_design_vector(), cfg3)
+        out["three"] = {"validated": rec, "tracking": tracking(rec),
+                        "time_s": time.perf_counter() - t, "load": load()}  # fmt: skip
+        print(f"three drones, initial design: {brief(rec)}", flush=True)
+        save()
+    if args.figures:
+        figures(cfg, designs, args.figures, args.animation)
+    out["machine"]["load_end"] = load()
+    save()
+    return 0
+
+
+def figures(cfg, designs: dict, folder: str, animation: bool) -> None:
+    """Chain figures of the designs on both flights (the last design in 3-D and as a GIF)."""
+    from codesign_ocp.models.drone.chain_figures import chain_animation, chain_figures
+    from codesign_ocp.models.drone.validation import validate
+
+    for flight, fl in cfg.flights().items():
+        runs = {label: validate(d, cfg, fl)["result"] for label, d in designs.items()}
+        chain_figures(runs, folder, prefix=f"two_drones_{flight}_")
+        if animation and flight == "long":
+            chain_animation(list(runs.values())[-1], Path(folder) / "two_drones_long.gif")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
