@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .atomic import staged_folder
-from .errors import InputError, ProblemError
+from .errors import InputError, ProblemError, RunFailed, Stopped, Terminated
 from .report import run_folder as rf
 
 if TYPE_CHECKING:
@@ -29,6 +29,8 @@ if TYPE_CHECKING:
     from .nlp import TranscribedNLP
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_BUG = 0, 1, 2, 3
+#: the shell's code for a process ended by SIGTERM (128 + 15)
+EXIT_TERMINATED = 143
 PROGRAM = "codesign"
 #: constraint violations below this are not listed in the terminal (summary.json has them all)
 SHOWN_VIOLATION = 1e-6
@@ -36,10 +38,20 @@ SHOWN_VIOLATION = 1e-6
 
 # ---- shared steps --------------------------------------------------------------------------
 def load_spec(path: str, overrides: Sequence[str] = ()) -> ProblemSpec:
-    """The problem file with its `--set` overrides (raises InputError)."""
+    """The problem file with its `--set` overrides (raises InputError), refused if its NLP
+    would not fit in this machine's memory (an estimate, before anything is built) or if it
+    asks for a linear solver this IPOPT build lacks."""
     from .io.loader import load_problem
+    from .resources import check_memory
+    from .solver import check_linear_solver
 
-    return load_problem(path, list(overrides))
+    spec = load_problem(path, list(overrides))
+    check_memory(spec.problem, spec.transcription, file=path)
+    try:
+        check_linear_solver(spec.solver_options)
+    except ProblemError as e:
+        raise InputError(str(e), file=path) from None
+    return spec
 
 
 def output_dir(spec: ProblemSpec, out: str | None, suffix: str = "") -> Path:
@@ -75,70 +87,65 @@ def say(args: argparse.Namespace, text: str = "") -> None:
         print(text)
 
 
-@contextmanager
-def interrupt_flag() -> Iterator[threading.Event]:
-    """Records Ctrl-C while still raising KeyboardInterrupt (CasADi stops IPOPT on it and
-    reports a status, so the flag is how the caller learns that the run was interrupted)."""
-    flag = threading.Event()
-
-    def handler(signum: int, frame: Any) -> None:
-        flag.set()
-        raise KeyboardInterrupt
-
-    try:
-        previous = signal.signal(signal.SIGINT, handler)
-    except ValueError:  # not the main thread: leave signals alone
-        yield flag
-        return
-    try:
-        yield flag
-    finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
-
-
 # ---- commands -----------------------------------------------------------------------------------
-def cmd_solve(args: argparse.Namespace) -> int:
-    """`codesign solve`: run the strategy, write the run folder."""
-    from .report.progress import ProgressLine, capture_ipopt
-    from .strategies import STRATEGIES, run_strategy
+def strategy_of(spec: ProblemSpec, name: str | None) -> tuple[str, dict]:
+    """The strategy to run (--strategy, else the file's) and its options: the file's options
+    belong to the file's strategy, so another one runs with its defaults."""
+    from .strategies import STRATEGIES
 
-    spec = load_spec(args.file, args.set)
-    strategy = args.strategy or spec.strategy
+    strategy = name or spec.strategy
     if strategy not in STRATEGIES:
         raise InputError(
             f"unknown strategy {strategy!r}; choose one of " + ", ".join(sorted(STRATEGIES)),
-            file=args.file,
+            file=str(spec.path),
             location="--strategy",
         )
+    return strategy, dict(spec.strategy_options) if strategy == spec.strategy else {}
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    """`codesign solve`: run the strategy in a child process (Ctrl-C, time limit), write the
+    run folder."""
+    from .report.progress import ProgressLine
+    from .stopping import counting_sigint
+    from .strategies.isolated import run_isolated
+
+    spec = load_spec(args.file, args.set)
+    strategy, options = strategy_of(spec, args.strategy)
     refine = refine_options(args, spec, strategy)
-    extra_options = {"refine": refine} if refine is not None else {}
+    if refine is not None:
+        options["refine"] = refine
     out = output_dir(spec, args.out)
     progress = None if args.quiet else ProgressLine(sys.stderr)
     with staged_folder(out, "solve") as tmp:
-        with (
-            interrupt_flag() as interrupted,
-            capture_ipopt(tmp / rf.IPOPT_LOG, progress) as iterates,
-        ):
-            if progress is not None:
-                progress.message(f"{spec.problem.name}: building the NLP and solving ({strategy})")
-            result = run_strategy(
-                strategy,
-                spec.problem,
-                spec.transcription,
-                solver_options(spec),
-                **spec.strategy_options,
-                **extra_options,
-            )
-        summary = rf.write_solve_folder(
-            tmp,
-            result,
-            spec.config,
-            args.argv,
-            interrupted.is_set(),
-            list(iterates),
-            {"file": str(spec.path)},
-            staged=False,
+        if progress is not None:
+            progress.message(f"{spec.problem.name}: building the NLP and solving ({strategy})")
+        nlp = build_nlp(spec)
+        run = run_isolated(
+            strategy,
+            spec.problem,
+            spec.transcription,
+            solver_options(spec),
+            spec.time_limit_s,
+            nlp=nlp,
+            log_path=tmp / rf.IPOPT_LOG,
+            progress=progress,
+            **options,
         )
+        if run.result is None:
+            raise Stopped(f"{PROGRAM}: {run.stopped} before there was a result; nothing written")
+        result = run.result
+        with counting_sigint():  # Ctrl-C now: the result is written all the same
+            summary = rf.write_solve_folder(
+                tmp,
+                result,
+                spec.config,
+                args.argv,
+                result.interrupted,
+                run.iterates,
+                {"file": str(spec.path)},
+                staged=False,
+            )
     print_solve_summary(args, summary, out)
     return EXIT_OK if summary["success"] else EXIT_FAILED
 
@@ -175,9 +182,7 @@ def refine_options(args: argparse.Namespace, spec: ProblemSpec, strategy: str) -
 
 def print_solve_summary(args: argparse.Namespace, s: dict, out: Path) -> None:
     """The terminal summary of a solve."""
-    verdict = (
-        "" if s["success"] else (" (interrupted)" if s["interrupted"] else " (not successful)")
-    )
+    verdict = "" if s["success"] or s["interrupted"] else " (not successful)"
     say(
         args,
         f"{s['problem']}: {s['status']}{verdict} with {s['strategy']} in "
@@ -257,8 +262,8 @@ def cmd_sparsity(args: argparse.Namespace) -> int:
 
     spec = load_spec(args.file, args.set)
     out = output_dir(spec, args.out, "-sparsity")
-    report = SparsityReport.from_nlp(build_nlp(spec))
     with staged_folder(out, "sparsity") as tmp:
+        report = SparsityReport.from_nlp(build_nlp(spec))
         d = rf.write_sparsity(tmp, report)
         rf.write_config(tmp, spec.config, args.argv)
     j, h, st = d["jacobian"], d["hessian"], d["structure"]
@@ -306,15 +311,16 @@ def run_design(run_dir: str, spec: ProblemSpec) -> dict[str, float]:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    """`codesign simulate`: every scenario at the initial design and guessed inputs."""
-    from .simulation import simulate
+    """`codesign simulate`: every scenario (or --scenario) at the initial design (or --design)
+    and guessed inputs, with what each trajectory violates."""
+    from .simulation import simulate, violations
 
     spec = load_spec(args.file, args.set)
     p = spec.problem
     out = output_dir(spec, args.out, "-simulation")
     design = run_design(args.design, spec) if args.design else None
-    hook = getattr(p, "simulation_hook", None)
-    if callable(hook):  # the model simulates its own cases (e.g. its validation model)
+    hook = p.extensions.simulation
+    if hook is not None:  # the model simulates its own cases (e.g. its validation model)
         return _simulate_with_hook(args, spec, hook, design, out)
     scenarios = p.scenarios
     if args.scenario is not None:
@@ -323,22 +329,21 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             raise InputError(f"no scenario {args.scenario!r} (scenarios: "
                              + ", ".join(sc.name for sc in p.scenarios) + ")",
                              file=args.file, location="--scenario")  # fmt: skip
-    sims = []
-    for sc in scenarios:
-        controls = {c.name: sc.guess[c.name] for c in p.controls if c.name in sc.guess}
-        try:
-            sims.append(simulate(p, sc, design=design, controls=controls))
-        except RuntimeError as e:  # the integrator gave up (stiff, blow-up): not a bug here
-            print(
-                f"{args.file}: scenario {sc.name}: the simulation failed: {one_line(e)[:300]}",
-                file=sys.stderr,
-            )
-            return EXIT_FAILED
     with staged_folder(out, "simulate") as tmp:
-        rf.write_json(
-            tmp / rf.SUMMARY,
-            rf.simulation_summary(p, sims, {"file": str(spec.path), "command": args.argv}),
-        )
+        sims, faults = [], {}
+        for sc in scenarios:
+            controls = {c.name: sc.guess[c.name] for c in p.controls if c.name in sc.guess}
+            try:
+                sims.append(simulate(p, sc, design=design, controls=controls))
+            except RuntimeError as e:  # the integrator gave up (stiff, blow-up): not a bug here
+                raise RunFailed(
+                    f"{args.file}: scenario {sc.name}: the simulation failed: {one_line(e)[:300]}"
+                ) from None
+            faults[sc.name] = violations(p, sims[-1])
+        summary = rf.simulation_summary(p, sims, {"file": str(spec.path), "command": args.argv})
+        summary["violations"] = faults
+        summary["feasible"] = not any(faults.values())
+        rf.write_json(tmp / rf.SUMMARY, summary)
         rf.write_trajectories(tmp, rf.simulation_trajectories(sims))
         rf.write_config(tmp, spec.config, args.argv)
         rf.write_plots(tmp)
@@ -347,6 +352,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             f"{p.name}: scenario {s.scenario}: cost {s.objective:.8g} over "
             f"[{s.t[0]:g}, {s.t[-1]:g}] s"
         )
+        worst = faults[s.scenario]
+        if worst:
+            print(f"  the trajectory violates {len(worst)} bounds or constraints; the largest:")
+        for f in worst[:5]:
+            at = "" if f["time"] is None else f" at t = {f['time']:.6g} s"
+            print(f"    {f['violation']:.3e}  {f['name']}{at}")
     print(f"  results  {out}")
     return EXIT_OK
 
@@ -569,6 +580,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=cmd_compare)
+    from .studies.cli import add_commands  # sweep, multistart, pareto
+
+    add_commands(sub)
     return parser
 
 
@@ -580,23 +594,51 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as e:  # --help, --version, argument errors (code 2)
         return EXIT_OK if e.code is None else e.code if isinstance(e.code, int) else EXIT_INPUT
     args.argv = argv
-    try:
-        return args.func(args)
-    except InputError as e:
-        print(one_line(str(e)), file=sys.stderr)
-    except ProblemError as e:
-        print(one_line(f"{getattr(args, 'file', PROGRAM)}: {e}"), file=sys.stderr)
-    except KeyboardInterrupt:
-        print(f"{PROGRAM}: interrupted before there was a result; nothing written", file=sys.stderr)
-        return EXIT_FAILED
-    except Exception:  # a bug: show where, and do not pass for "did not converge"
-        traceback.print_exc()
-        print(
-            f"{PROGRAM}: internal error (a bug; please report it with the traceback above)",
-            file=sys.stderr,
-        )
-        return EXIT_BUG
+    with sigterm_unwinds():
+        try:
+            return args.func(args)
+        except InputError as e:
+            print(one_line(str(e)), file=sys.stderr)
+        except ProblemError as e:
+            print(one_line(f"{getattr(args, 'file', PROGRAM)}: {e}"), file=sys.stderr)
+        except RunFailed as e:
+            print(one_line(str(e)), file=sys.stderr)
+            return EXIT_FAILED
+        except KeyboardInterrupt:
+            print(
+                f"{PROGRAM}: interrupted before there was a result; nothing written",
+                file=sys.stderr,
+            )
+            return EXIT_FAILED
+        except Terminated:
+            print(f"{PROGRAM}: terminated (SIGTERM); nothing written", file=sys.stderr)
+            return EXIT_TERMINATED
+        except Exception:  # a bug: show where, and do not pass for "did not converge"
+            traceback.print_exc()
+            print(
+                f"{PROGRAM}: internal error (a bug; please report it with the traceback above)",
+                file=sys.stderr,
+            )
+            return EXIT_BUG
     return EXIT_INPUT
+
+
+@contextmanager
+def sigterm_unwinds() -> Iterator[None]:
+    """SIGTERM raises Terminated, so that staged folders and child processes are cleaned up
+    on the way out (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise Terminated
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -92,7 +92,7 @@ def simulate(
     problem.validate()
     states, ctrls = problem.states, problem.controls
     des, prm, dat = problem.designs, problem.parameters, problem.data_inputs
-    dvals = {v.name: v.init for v in des}
+    dvals = problem.initial_design()
     for n, v in (design or {}).items():
         if n not in dvals:
             raise ProblemError(f"simulate: unknown design variable {n!r}")
@@ -336,3 +336,84 @@ def _consistent(g: ca.Function, z0: np.ndarray, prm: np.ndarray) -> np.ndarray:
             f"simulate: no consistent initial algebraics from the guess {z0} "
             f"({str(e).strip().splitlines()[-1][:120]})"
         ) from None
+
+
+def violations(
+    problem: Problem,
+    sim: Simulation,
+    parameters: Mapping[str, float] | None = None,
+    tol: float = 1e-6,
+) -> list[dict]:
+    """What a simulated trajectory violates, worst first: state and input bounds, the
+    scenario's final values, path constraints (at the simulation's times), boundary and design
+    constraints. Each entry: name, violation (in the constraint's units), time (or None)."""
+    sc = _scenario(problem, sim.scenario)
+    out: list[dict] = []
+
+    def add(name: str, excess: np.ndarray, times: np.ndarray | None) -> None:
+        excess = np.where(np.isnan(excess), np.inf, np.asarray(excess, float))
+        k = int(np.argmax(excess))
+        if excess[k] > tol:
+            t = None if times is None else float(times[k])
+            out.append({"name": name, "violation": float(excess[k]), "time": t})
+
+    for v in [*problem.states, *problem.algebraics, *problem.controls]:
+        vals = {"state": sim.states, "algebraic": sim.algebraics}.get(v.kind, sim.controls)[v.name]
+        lo, hi = sc.bounds.get(v.name, (v.lb, v.ub))
+        add(f"{v.kind} {v.name} below its lower bound {lo:g}", lo - vals, sim.t)
+        add(f"{v.kind} {v.name} above its upper bound {hi:g}", vals - hi, sim.t)
+    for n, target in sc.final.items():
+        end = float(sim.states[n][-1])
+        add(
+            f"final value of state {n} ({end:.6g}, not {target:g})",
+            np.array([abs(end - target)]),
+            sim.t[-1:],
+        )
+
+    start = problem.initial_design()
+    dvals = np.array([sim.design.get(v.name, start[v.name]) for v in problem.designs], float)
+    pvals = {v.name: v.init for v in problem.parameters}
+    pvals.update(sc.parameters)
+    pvals.update(parameters or {})
+    pnum = np.array([pvals[v.name] for v in problem.parameters], float)
+    pfull = np.concatenate([pnum, np.array(problem.derived_function()(dvals, pnum)).ravel()])
+    X = np.vstack([sim.states[v.name] for v in problem.states])
+    Z = (
+        np.vstack([sim.algebraics[v.name] for v in problem.algebraics])
+        if problem.algebraics
+        else np.zeros((0, sim.t.size))
+    )
+    U = (
+        np.vstack([sim.controls[c.name] for c in problem.controls])
+        if problem.controls
+        else np.zeros((0, sim.t.size))
+    )
+    W = (
+        np.vstack([evaluate_source(sc.data[v.name], sim.t, "data") for v in problem.data_inputs])
+        if problem.data_inputs
+        else np.zeros((0, sim.t.size))
+    )
+    x, z = problem.syms("state"), problem.syms("algebraic")
+    u, d = problem.syms("control"), problem.syms("design")
+    p, w = problem.parameter_syms(), problem.syms("data")
+    x0s, xfs = problem.boundary_syms()
+    for c in problem.constraints:
+        if not c.applies(sc.name):
+            continue
+        if c.kind == "path":
+            f = ca.Function("g", [x, z, u, d, p, w, problem.t], [c.expr]).map(sim.t.size)
+            g = np.array(f(X, Z, U, dvals, pfull, W, sim.t.reshape(1, -1))).reshape(c.size, -1)
+            times = sim.t
+        elif c.kind == "boundary":
+            f = ca.Function("g", [x0s, xfs, d, p, problem.final_time], [c.expr])
+            ends = np.vstack([X, Z])
+            g = np.array(f(ends[:, 0], ends[:, -1], dvals, pfull, sim.t[-1])).reshape(c.size, 1)
+            times = None
+        else:
+            g = np.array(ca.Function("g", [d, p], [c.expr])(dvals, pfull)).reshape(c.size, 1)
+            times = None
+        for k in range(c.size):
+            label = c.name if c.size == 1 else f"{c.name}[{k}]"
+            add(f"{c.kind} constraint {label} below {c.lb[k]:g}", c.lb[k] - g[k], times)
+            add(f"{c.kind} constraint {label} above {c.ub[k]:g}", g[k] - c.ub[k], times)
+    return sorted(out, key=lambda e: -e["violation"])

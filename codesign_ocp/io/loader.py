@@ -9,6 +9,7 @@ declarations, or from a registered model component that the file's declarations 
 from __future__ import annotations
 
 import csv
+import keyword
 import math
 import re
 from collections.abc import Iterator, Mapping, Sequence
@@ -53,6 +54,8 @@ class ProblemSpec:
     output_dir: str | None
     #: mesh refinement {tol, max_rounds, max_split}, or None (solver.refine)
     refine: dict | None = None
+    overrides: tuple[str, ...] = ()  # the `--set` texts it was loaded with
+    time_limit_s: float | None = None  # wall-clock limit of a solve command [s]
 
     @property
     def name(self) -> str:
@@ -255,6 +258,17 @@ def _validate(path: Path, overrides: Sequence[str]) -> tuple[ProblemFile, _Place
     return pf, places
 
 
+def _check_strategy_options(pf: ProblemFile, places: _Places) -> None:
+    """The file's strategy options against the strategy's declaration (strategies.options)."""
+    from ..strategies import STRATEGIES  # noqa: F401 (registers the strategies)
+    from ..strategies.options import OptionError, resolve
+
+    try:
+        resolve(pf.strategy.name, pf.strategy.options)
+    except OptionError as e:
+        raise places.error(("strategy", "options", e.key), e.message) from None
+
+
 def _plain(value: Any) -> Any:
     if isinstance(value, Mapping):
         return {k: _plain(v) for k, v in value.items()}
@@ -292,6 +306,7 @@ def load_problem(path: str | Path, overrides: Sequence[str] = ()) -> ProblemSpec
     """
     path = Path(path)
     pf, places = _validate(path, overrides)
+    _check_strategy_options(pf, places)
     config = _resolve(pf, path)
     problem = _Builder(pf, config, path, places).build()
     return ProblemSpec(
@@ -308,6 +323,8 @@ def load_problem(path: str | Path, overrides: Sequence[str] = ()) -> ProblemSpec
         strategy_options=dict(pf.strategy.options),
         output_dir=pf.output.dir,
         refine=pf.solver.refine.model_dump() if pf.solver.refine is not None else None,
+        overrides=tuple(overrides),
+        time_limit_s=pf.solver.time_limit_s,
     )
 
 
@@ -373,6 +390,10 @@ class _Builder:
             )
         if name in RESERVED:
             raise self.error(loc, f"{name!r} is reserved (a function, constant or the time)")
+        if keyword.iskeyword(name):
+            raise self.error(
+                loc, f"{name!r} is a keyword of the expression language; choose another name"
+            )
         if name in self.problem.variables or name in self.expressions:
             raise self.error(loc, f"{name!r} is already declared")
 
@@ -634,7 +655,11 @@ class _Builder:
                 what = " or ".join(k.replace("data", "data input") for k in shown)
                 raise self.error((*loc, n), f"{n!r} is not a declared {what}{did_you_mean(n, ok)}")
 
-    def source(self, loc: Loc, spec: SourceSpec, what: str) -> Any:
+    def source(
+        self, loc: Loc, spec: SourceSpec, what: str, horizon: tuple[float, float] | None = None
+    ) -> Any:
+        """A constant or a table (t, values); a data table (`horizon` given) must cover the
+        horizon unless it says `extrapolate: hold`."""
         forms = [
             spec.constant is not None,
             spec.t is not None or spec.values is not None,
@@ -647,6 +672,10 @@ class _Builder:
                 "table: (with columns:)",
             )
         if spec.constant is not None:
+            if spec.extrapolate is not None:
+                raise self.error(
+                    (*loc, "extrapolate"), f"{what}: a constant needs no extrapolation"
+                )
             return spec.constant
         if spec.table is None:
             if spec.t is None or spec.values is None:
@@ -664,6 +693,16 @@ class _Builder:
             raise self.error(loc, f"{what}: t has {len(t)} entries, values has {len(v)}")
         if any(b <= a for a, b in zip(t, t[1:], strict=False)):
             raise self.error(loc, f"{what}: the times must increase")
+        if horizon is not None and spec.extrapolate is None:
+            t0, tf = horizon
+            slack = 1e-9 * max(abs(tf - t0), 1.0)
+            if t[0] > t0 + slack or t[-1] < tf - slack:
+                raise self.error(
+                    loc,
+                    f"{what}: the table covers [{t[0]:g}, {t[-1]:g}] s, the horizon is "
+                    f"[{t0:g}, {tf:g}] s (extend the table, or write extrapolate: hold to hold "
+                    "its end values)",
+                )
         return (np.asarray(t, float), np.asarray(v, float))
 
     def read_table(self, loc: Loc, name: str, columns: list[str | int]) -> tuple[list, list]:
@@ -725,8 +764,14 @@ class _Builder:
                 raise self.error(
                     (*loc, "tf"), f"tf = {sc.tf:g} must be greater than t0 = {sc.t0:g}"
                 )
-            tf_bounds = sc.tf_bounds or (0.0, math.inf)
-            if sc.free_tf and not tf_bounds[0] <= sc.tf <= tf_bounds[1]:
+            tf_bounds = sc.tf_bounds
+            if sc.free_tf and tf_bounds is not None and not tf_bounds[0] > sc.t0:
+                raise self.error(
+                    (*loc, "tf_bounds"),
+                    f"the lower bound {tf_bounds[0]:g} is not after t0 = {sc.t0:g} (the "
+                    "horizon would be empty or negative)",
+                )
+            if sc.free_tf and tf_bounds is not None and not tf_bounds[0] <= sc.tf <= tf_bounds[1]:
                 raise self.error(
                     (*loc, "tf"),
                     f"the guess tf = {sc.tf:g} is outside tf_bounds "
@@ -739,11 +784,17 @@ class _Builder:
                     raise self.error((*loc, "data"), f"no values for data input {d.name!r}")
             if sc.free_tf and p.data_inputs:
                 raise self.error((*loc, "free_tf"), "data inputs need a fixed final time")
-            designs = {v.name for v in p.designs}
+            designs = {v.name: v for v in p.designs}
             for n, g in sc.guess.items():
                 if n in designs and g.constant is None:
                     raise self.error(
                         (*loc, "guess", n), "the guess of a design variable is one number"
+                    )
+                v = designs.get(n)
+                if v is not None and not v.lb <= g.constant <= v.ub:
+                    raise self.error(
+                        (*loc, "guess", n),
+                        f"{g.constant:g} is outside the bounds [{v.lb:g}, {v.ub:g}] of {n!r}",
                     )
             with self.at(*loc):
                 p.scenario(
@@ -756,7 +807,7 @@ class _Builder:
                     t0=sc.t0,
                     mesh=None if sc.mesh is None else np.asarray(sc.mesh, float),
                     data={
-                        n: self.source((*loc, "data", n), s, f"data {n!r}")
+                        n: self.source((*loc, "data", n), s, f"data {n!r}", (sc.t0, sc.tf))
                         for n, s in sc.data.items()
                     },
                     parameters=dict(sc.parameters),

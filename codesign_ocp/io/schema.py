@@ -118,6 +118,11 @@ def _expr(value: Any) -> str | float:
         raise _fault("must be an expression, got an empty string")
     if isinstance(value, float) and not math.isfinite(value):
         raise _fault(f"must be a finite number, got {show(value)}")
+    if isinstance(value, int):
+        try:
+            return float(value)  # `x: 0` in dynamics; an int is not what the schema stores
+        except OverflowError:
+            raise _fault(f"the number {show(value)} is too large") from None
     return value
 
 
@@ -203,6 +208,7 @@ Degree = Annotated[int, PlainValidator(_degree)]
 Parameterization = Annotated[
     str, PlainValidator(_choice("control parameterization", ("constant", "linear", "node")))
 ]
+Extrapolate = Annotated[str, PlainValidator(_choice("extrapolation", ("hold",)))]
 OptionValue = Annotated[str | int | float, PlainValidator(_option_value)]
 
 
@@ -289,7 +295,8 @@ class Cost(_Model):
 class SourceSpec(_Model):
     """Values over time: a constant, a table t / values, or two columns of a CSV file.
 
-    A bare number is short for `{constant: number}`.
+    A bare number is short for `{constant: number}`. A data table must cover the scenario's
+    horizon unless `extrapolate: hold` says to hold its first and last values beyond it.
     """
 
     constant: Number | None = None
@@ -297,6 +304,7 @@ class SourceSpec(_Model):
     values: list[Number] | None = None
     table: str | None = None
     columns: list[Column] | None = None
+    extrapolate: Extrapolate | None = None
 
     @model_validator(mode="before")
     @classmethod
@@ -359,6 +367,8 @@ class SolverSpec(_Model):
     warm_start: dict[str, OptionValue] = Field(default_factory=dict)
     #: mesh refinement rounds (null: solve on the given mesh only)
     refine: RefineSpec | None = None
+    #: wall-clock limit of a whole solve command (every stage of its strategy) [s]
+    time_limit_s: PositiveNumber | None = None
 
     @model_validator(mode="after")
     def _defaults(self) -> SolverSpec:

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import inspect
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
@@ -11,6 +12,7 @@ from typing import Any
 from ..errors import ProblemError
 from ..problem import Problem
 from ..solution import Solution
+from .options import DECLARED, Option, resolve
 
 
 @dataclass
@@ -18,7 +20,8 @@ class StrategyResult:
     """The outcome of a strategy: final design, its cost on the full problem, status, timing.
 
     `solution` is the full problem's Solution at the final design (what result files and plots
-    show); `stages` lists each sub-solve (name, status, objective, iterations, time).
+    show); `stages` lists each sub-solve (name, status, objective, iterations, time);
+    `interrupted`: stopped early (Ctrl-C, a time limit), `solution` being the point reached.
     """
 
     strategy: str
@@ -28,6 +31,7 @@ class StrategyResult:
     iterations: int
     time_s: float
     stages: list[dict] = field(default_factory=list)
+    interrupted: bool = False
 
     @property
     def objective(self) -> float:
@@ -61,6 +65,7 @@ class StrategyResult:
                 "iterations": self.iterations,
                 "time_s": self.time_s,
                 "stages": self.stages,
+                "interrupted": self.interrupted,
             }
         )
         return d
@@ -73,11 +78,24 @@ STRATEGIES: dict[str, StrategyFn] = {}
 COMPARED: list[str] = []
 
 
-def register(name: str, compared: bool = True) -> Callable[[StrategyFn], StrategyFn]:
-    """Decorator: register a strategy function under `name`."""
+def register(
+    name: str, compared: bool = True, options: Sequence[Option] = ()
+) -> Callable[[StrategyFn], StrategyFn]:
+    """Register a strategy with its declared options (strategies.options): the function takes
+    (problem, transcription, solver_options, *, guess, <each option>), no option defaults of
+    its own, so that the declaration is the one place they are written."""
 
     def deco(fn: StrategyFn) -> StrategyFn:
+        params = inspect.signature(fn).parameters
+        taken = [n for n, p in params.items() if p.kind is inspect.Parameter.KEYWORD_ONLY]
+        declared = [o.name for o in options]
+        if sorted(taken) != sorted(["guess", *declared]):
+            raise TypeError(
+                f"strategy {name!r}: keyword parameters {taken} do not match its declared "
+                f"options {declared} (and guess)"
+            )
         STRATEGIES[name] = fn
+        DECLARED[name] = tuple(options)
         if compared and name not in COMPARED:
             COMPARED.append(name)
         return fn
@@ -103,37 +121,52 @@ def run_strategy(
     problem: Problem,
     transcription: Mapping[str, Any] | None = None,
     solver_options: Mapping[str, Any] | None = None,
+    time_limit_s: float | None = None,
+    guess: Any = None,
     **options: Any,
 ) -> StrategyResult:
-    """Run the strategy `name` on `problem` (transcription: scheme, degree; IPOPT options).
+    """Run the strategy `name` on `problem` (transcription: scheme, degree; IPOPT options;
+    `options`: the strategy's own, checked against its declaration, defaults filled in:
+    OptionError for an unknown one or a bad value; `guess`: the initial point, see
+    `Solver.solve`).
 
-    BLAS runs on one thread: the strategies' dense products are small (condensed QPs, MPC
-    windows), and OpenBLAS's threads waiting for a busy core made them up to 100x slower.
+    `time_limit_s`: wall-clock limit of the whole strategy; when it passes, the running IPOPT
+    solve stops at its next iteration and the result is the point reached, marked so (as after
+    Ctrl-C). A solve stuck inside one factorization is only ended by running the strategy in a
+    child process (`strategies.isolated.run_isolated`).
+
+    BLAS and OpenMP run on one thread (`threads.one_thread`): the strategies' dense products
+    are small (condensed QPs, MPC windows), and threads waiting for a busy core made them up to
+    100x slower.
     """
     fn = STRATEGIES.get(name)
     if fn is None:
         raise ProblemError(f"unknown strategy {name!r}; choose one of " + ", ".join(STRATEGIES))
-    from threadpoolctl import threadpool_limits
-
     from ..solver import SolveInterrupted
+    from ..stopping import time_limit
+    from ..threads import one_thread
 
+    options = resolve(name, options)
     t = time.perf_counter()
     try:
-        with threadpool_limits(limits=1, user_api="blas"):
-            res = fn(problem, dict(transcription or {}), dict(solver_options or {}), **options)
-    except SolveInterrupted as stop:  # Ctrl-C: keep what the interrupted solve had reached
-        sol = stop.solution
-        res = StrategyResult(
-            name,
-            sol,
-            False,
-            f"interrupted ({sol.status})",
-            sol.iterations,
-            0.0,
-            [stage_summary("interrupted", sol)],
-        )
+        with one_thread(), time_limit(time_limit_s):
+            res = fn(
+                problem,
+                dict(transcription or {}),
+                dict(solver_options or {}),
+                guess=guess,
+                **options,
+            )
+    except SolveInterrupted as stop:  # keep what the stopped solve had reached
+        res = interrupted_result(name, stop.solution, stop.reason)
     res.time_s = time.perf_counter() - t
     return res
+
+
+def interrupted_result(name: str, sol: Solution, reason: str) -> StrategyResult:
+    """The result of a strategy stopped early: the point reached, its reason as the status."""
+    stage = {**stage_summary("stopped", sol), "status": reason}
+    return StrategyResult(name, sol, False, reason, sol.iterations, 0.0, [stage], True)
 
 
 class CoDesignSetup:
@@ -182,8 +215,8 @@ class CoDesignSetup:
         return sol, False
 
     def initial(self, names: list[str]) -> dict[str, float]:
-        """The initial design values by name."""
-        return {n: self.problem.variables[n].init for n in names}
+        start = self.problem.initial_design()
+        return {n: start[n] for n in names}
 
     @staticmethod
     def values(sol: Solution, names: list[str]) -> dict[str, float]:

@@ -4,9 +4,10 @@ For closed loops where a single solve from the initial design stalls (large desi
 break the loop's trajectory faster than IPOPT can restore it), the same simultaneous NLP is
 solved in stages:
 
-0. ``design_search: hook``: the problem's own cheap search of the design first
-   (``problem.design_search_hook(parameters) -> {"design": {...}, "x0": {...}, "stage": {...},
-   "guess": {scenario: {variable: (t, values)}}}``, e.g. a single shooting over the design
+0. ``design_search: hook``: the model's own cheap search of the design first (the problem's
+   ``design_search`` extension, `problem.Extensions`: ``(parameters) -> {"design": {...}, "x0":
+   {...}, "stage": {...}, "guess": {scenario: {variable: (t, values)}}}``, e.g. a single
+   shooting over the design
    variables of a reduced model); the NLP then starts from that design and the search's
    trajectory (``guess``; else the simulation from ``x0``) instead of the initial design: the
    NLP refines a design a cheaper method found, and all that follows is the same;
@@ -32,8 +33,8 @@ solved in stages:
 3. ``parameter`` / ``values``: a continuation in one NLP parameter (a smoothing sharpness),
    each solve warm-started from the last; stages 1–2 run at ``values[0]``;
 4. a last solve with the full design bounds from the final point: the reported solution;
-5. if the problem object has a ``validation_hook(design) -> dict`` (and ``validate``), its
-   result is stored as ``validation`` in the result (summary.json of a run).
+5. if the problem has a ``validation`` extension (``(design) -> dict``) and ``validate`` is
+   set, its record is stored as ``validation`` in the result (summary.json of a run).
 
 Options come from the problem file's ``strategy.options``.
 """
@@ -50,6 +51,7 @@ from ..errors import ProblemError, SolveError
 from ..problem import Problem
 from ..solution import Solution
 from .base import CoDesignSetup, StrategyResult, register, stage_summary
+from .options import Option
 
 
 @dataclass
@@ -124,21 +126,21 @@ def _start(setup: CoDesignSetup, start: str, guess: Any, parameters: dict) -> tu
     return None, "problem guess (" + "; ".join(tried) + ")"
 
 
-def _design_search(problem: Problem, how: str, parameters: dict) -> dict:
-    """The problem's own design search (``design_search: hook``)."""
-    hook = getattr(problem, "design_search_hook", None)
-    if how != "hook":
-        raise ProblemError(f"continuation: design_search must be 'hook', got {how!r}")
-    if not callable(hook):
+def _design_search(problem: Problem, parameters: dict) -> dict:
+    """The model's own design search (``design_search: hook``: its design_search extension)."""
+    hook = problem.extensions.design_search
+    if hook is None:
         raise ProblemError(
-            f"continuation: design_search: problem {problem.name!r} has no design_search_hook"
+            f"continuation: design_search: problem {problem.name!r} has no design_search "
+            "extension (its model component sets one with problem.extend(design_search=...); "
+            "formerly design_search_hook)"
         )
     t = time.perf_counter()
     found = dict(hook(dict(parameters)))
     found.setdefault(
         "stage",
         {
-            "stage": "design search (problem hook)",
+            "stage": "design search (the model's own)",
             "status": "done",
             "success": True,
             "objective": None,
@@ -245,49 +247,118 @@ def trust_region_steps(
     return cur, stages
 
 
-def _capped_solver(nlp, solver_options: dict, max_iter, key: str):
+def _capped_solver(nlp, solver_options: dict, max_iter):
     """A Solver of the same NLP and options with IPOPT's max_iter set (None: none needed)."""
     if max_iter is None:
         return None
     from ..solver import Solver
 
-    if isinstance(max_iter, bool) or int(max_iter) != max_iter or max_iter < 1:
-        raise ProblemError(f"continuation: {key} must be a positive integer, got {max_iter!r}")
     opts = dict(solver_options or {})
     expand = bool(opts.pop("expand", False))
     return Solver(nlp, {**opts, "max_iter": int(max_iter)}, expand=expand)
 
 
-@register("continuation", compared=False)
+OPTIONS = (
+    Option(
+        "start",
+        "text",
+        "simulation",
+        "the first trajectory: a CVODES simulation, the scheme's own equations stepped, or the "
+        "problem's guesses (the other of simulation and scheme is tried if one fails)",
+        choices=("simulation", "scheme", "problem"),
+    ),
+    Option(
+        "start_parameters",
+        "mapping",
+        None,
+        "NLP parameter values of the start's simulation only (a softer smoothing, say)",
+    ),
+    Option(
+        "fixed_start",
+        "bool",
+        True,
+        "first solve with the design fixed at the start (false: already in the first box)",
+    ),
+    Option(
+        "design_search",
+        "text",
+        None,
+        "`hook`: start at the design the model's own design search finds (its design_search "
+        "extension)",
+        choices=("hook",),
+    ),
+    Option(
+        "design_step",
+        "number",
+        0.0,
+        "trust-region box around the last design, as a fraction of each bound range "
+        "(0: no design steps)",
+    ),
+    Option("step_growth", "positive number", 2.0, "box growth after a step ending at its edge"),
+    Option("step_shrink", "positive number", 0.5, "box shrink after a failed step"),
+    Option("min_step", "positive number", 1e-3, "stop when the box is smaller than this"),
+    Option("max_design_step", "positive number", 1.0, "the largest box"),
+    Option("max_steps", "positive integer", 40, "at most this many design steps"),
+    Option(
+        "step_max_iter",
+        "positive integer",
+        None,
+        "IPOPT iterations a design step may take (more: the step failed)",
+    ),
+    Option(
+        "restore",
+        "bool",
+        False,
+        "a failed step's design is simulated and solved fixed there; kept if it is better",
+    ),
+    Option("restore_max_iter", "positive integer", None, "IPOPT iterations of such a restoration"),
+    Option("warm", "bool", True, "warm-start each step from the last (point and multipliers)"),
+    Option(
+        "parameter",
+        "text",
+        None,
+        "an NLP parameter stepped through `values` (a smoothing sharpness, say)",
+    ),
+    Option("values", "numbers", None, "the parameter's values; steps and starts at the first"),
+    Option(
+        "validate",
+        "bool",
+        True,
+        "run the model component's validation extension on the final design, if it has one",
+    ),
+)
+
+
+@register("continuation", compared=False, options=OPTIONS)
 def continuation(
     problem: Problem,
     transcription: dict,
     solver_options: dict,
-    guess: Any = None,
-    start: str = "simulation",
-    parameter: str | None = None,
-    values: list[float] | None = None,
-    design_step: float = 0.0,
-    step_growth: float = 2.0,
-    step_shrink: float = 0.5,
-    min_step: float = 1e-3,
-    max_steps: int = 40,
-    start_parameters: dict | None = None,
-    validate: bool = True,
-    warm: bool = True,
-    fixed_start: bool = True,
-    max_design_step: float = 1.0,
-    step_max_iter: int | None = None,
-    restore: bool = False,
-    restore_max_iter: int | None = None,
-    design_search: str | None = None,
-    **_: Any,
+    *,
+    guess: Any,
+    start: str,
+    parameter: str | None,
+    values: list[float] | None,
+    design_step: float,
+    step_growth: float,
+    step_shrink: float,
+    min_step: float,
+    max_steps: int,
+    start_parameters: dict | None,
+    validate: bool,
+    warm: bool,
+    fixed_start: bool,
+    max_design_step: float,
+    step_max_iter: int | None,
+    restore: bool,
+    restore_max_iter: int | None,
+    design_search: str | None,
 ) -> StrategyResult:
     """The simultaneous NLP solved in stages (see the module docstring)."""
     setup = CoDesignSetup(problem, transcription, solver_options)
     solver, nlp = setup.solver, setup.nlp
-    step_solver = _capped_solver(nlp, solver_options, step_max_iter, "step_max_iter")
-    restore_solver = _capped_solver(nlp, solver_options, restore_max_iter, "restore_max_iter")
+    step_solver = _capped_solver(nlp, solver_options, step_max_iter)
+    restore_solver = _capped_solver(nlp, solver_options, restore_max_iter)
     values = list(values or [])
     if parameter is not None:
         if parameter not in {v.name for v in nlp.params}:
@@ -297,10 +368,10 @@ def continuation(
     params = {parameter: float(values[0])} if parameter else {}
     stages: list[dict] = []
     t0 = time.perf_counter()
-    fixed = {v.name: v.init for v in nlp.designs}
+    fixed = problem.initial_design()
     sim_params = {**params, **(start_parameters or {})}
     if design_search is not None:
-        found = _design_search(problem, design_search, params)
+        found = _design_search(problem, params)
         stages.append(found["stage"])
         fixed = {**fixed, **found["design"]}
         t0 = time.perf_counter()
@@ -374,9 +445,9 @@ def continuation(
 def _result(problem: Problem, sol: Solution, stages: list, validate: bool) -> StrategyResult:
     """The strategy's result, with the problem's own check of the design if it has one (e.g.
     re-simulation with a finer model)."""
-    hook = getattr(problem, "validation_hook", None)
+    hook = problem.extensions.validation
     check = None
-    if validate and callable(hook):
+    if validate and hook is not None:
         t = time.perf_counter()
         check = dict(hook(dict(sol.design)))
         # a single record, or records keyed by case: the one marked `same_as_nlp` is the

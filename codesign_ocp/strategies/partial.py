@@ -12,6 +12,7 @@ from typing import Any
 from ..problem import Problem
 from ..solution import Solution
 from .base import CoDesignSetup, StrategyResult, register, setup_for, stage_summary
+from .options import PASSIVE_INPUT, PLANT_GROUP, Option
 
 
 def passive_stage(
@@ -45,15 +46,15 @@ def _result(name: str, sol: Solution, stages: list[dict]) -> StrategyResult:
     )
 
 
-@register("passive")
+@register("passive", options=(PASSIVE_INPUT, PLANT_GROUP))
 def passive(
     problem: Problem,
     transcription: dict,
     solver_options: dict,
-    guess: Any = None,
-    passive_input: float = 0.0,
-    plant_group: str = "plant",
-    **_: Any,
+    *,
+    guess: Any,
+    passive_input: float,
+    plant_group: str,
 ) -> StrategyResult:
     """The plant alone, with the inputs held passive."""
     setup = setup_for(problem, transcription, solver_options, plant_group)
@@ -61,15 +62,15 @@ def passive(
     return _result("passive", sol, [stage])
 
 
-@register("sequential")
+@register("sequential", options=(PASSIVE_INPUT, PLANT_GROUP))
 def sequential(
     problem: Problem,
     transcription: dict,
     solver_options: dict,
-    guess: Any = None,
-    passive_input: float = 0.0,
-    plant_group: str = "plant",
-    **_: Any,
+    *,
+    guess: Any,
+    passive_input: float,
+    plant_group: str,
 ) -> StrategyResult:
     """The passive plant, then the control for that plant."""
     setup = setup_for(problem, transcription, solver_options, plant_group)
@@ -78,17 +79,36 @@ def sequential(
     return _result("sequential", s2, [stage, stage_summary("control", s2)])
 
 
-@register("iterative")
+@register(
+    "iterative",
+    options=(
+        PASSIVE_INPUT,
+        PLANT_GROUP,
+        Option(
+            "max_cycles",
+            "positive integer",
+            30,
+            "at most this many plant/control cycles (alternating converges linearly: 12 on "
+            "thesis.yaml); reaching it is not success",
+        ),
+        Option(
+            "rel_tol",
+            "positive number",
+            1e-4,
+            "stop when a cycle lowers the cost by less than this, relative",
+        ),
+    ),
+)
 def iterative(
     problem: Problem,
     transcription: dict,
     solver_options: dict,
-    guess: Any = None,
-    passive_input: float = 0.0,
-    plant_group: str = "plant",
-    max_cycles: int = 10,
-    rel_tol: float = 1e-4,
-    **_: Any,
+    *,
+    guess: Any,
+    passive_input: float,
+    plant_group: str,
+    max_cycles: int,
+    rel_tol: float,
 ) -> StrategyResult:
     """Cycle 1 is the sequential strategy; each later cycle re-optimizes the plant for the
     current control, then the control for the new plant."""
@@ -97,7 +117,7 @@ def iterative(
     stages = [stage]
     sol = _control_only(setup, sol)
     stages.append(stage_summary("control, cycle 1", sol))
-    best = sol
+    best, converged = sol, False
     for cycle in range(2, max_cycles + 1):
         plant = _plant_only(setup, best)
         stages.append(stage_summary(f"plant, cycle {cycle}", plant))
@@ -109,7 +129,10 @@ def iterative(
         if gain >= 0:
             best = ctrl
         if gain <= rel_tol * abs(best.objective):
+            converged = True
             break
     res = _result("iterative", best, stages)
-    res.success = best.success
+    res.success = best.success and converged
+    if best.success and not converged:
+        res.status = f"cycle limit ({max_cycles}) reached before the cost settled"
     return res

@@ -86,10 +86,10 @@ def build_problem(cfg: DroneProblemConfig | None = None, name: str = "tethered_d
         fl.name, tf=fl.tf, t0=fl.t0, N=cfg.N, data=data, initial=dict.fromkeys(at_rest(loop), 0.0)
     )
     pb.drone_config = cfg  # for tools: validation, figures
-    pb.validation_hook = lambda design: validation_record(cfg, design)
-    pb.design_search_hook = lambda parameters: shooting_search(cfg, parameters)
-    pb.simulation_hook = lambda design, flight, folder: simulation_cases(
-        cfg, design, flight, folder
+    pb.extend(validation=lambda design: validation_record(cfg, design))
+    pb.extend(design_search=lambda parameters: shooting_search(cfg, parameters))
+    pb.extend(
+        simulation=lambda design, flight, folder: simulation_cases(cfg, design, flight, folder)
     )
     return pb
 
