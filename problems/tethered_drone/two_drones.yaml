@@ -35,6 +35,10 @@ model:
       # the validation model dips below the chain at rest by its waves: 0.23 m measured)
       clearance_margin: 0.5
       search_segments: 10         # the design search's chain (the NLP refines on `segments`)
+      # the pulley's inertia in the NLP: without it c_p dxs/dt = F_w - ks xs + F_stop (with a
+      # taut tether the pulley is a lightly damped mode near 90 rad/s, which h = 0.2 s cannot
+      # resolve; the validation model keeps it)
+      pulley_inertia: false
     validation:
       segments: 51                # Table 3.2
       N: 2000                     # output intervals of the 200 s simulation
@@ -104,7 +108,11 @@ model:
                         [20, 0, 20]]
           - waypoints: [[-10, 5, 30], [-25, 25, 60], [-30, 10, 80], [-15, 20, 40],
                         [-20, 30, 70], [-10, 5, 30]]
-transcription: {scheme: radau, degree: 3}
+# lift_designs: a copy of the station design per interval, tied to it: the Hessian has no
+# dense design rows, whose colouring dominated IPOPT's set-up of the chain (two drones, N =
+# 300: set-up 35.3 s unlifted, 6.9 s lifted, 43 844 -> 45 644 variables; quiet machine).
+# `auto` lifts from 8000 intervals only
+transcription: {scheme: radau, degree: 3, lift_designs: true}
 solver:
   expand: false
   # linear_solver spral: MUMPS (IPOPT's default) reports the KKT matrix of this 60 s NLP
@@ -112,7 +120,12 @@ solver:
   # perturbation up to 1e20 (the Restoration_Failed of earlier runs); SPRAL, in the same IPOPT
   # build, factors it and solves the fixed-design NLP in 4 iterations. Run with
   # OMP_NUM_THREADS=1 on a shared machine (SPRAL is OpenMP-parallel).
-  ipopt: {tol: 1.0e-6, max_iter: 1000, linear_solver: spral}
+  # bound_push, bound_frac, mu_init: every solve of this problem starts from a good point (the
+  # design search's trajectory): IPOPT's default bound push (1 % of a range) would move the
+  # design variables that the search left at their bounds and break that start (as in
+  # above_ground.yaml)
+  ipopt: {tol: 1.0e-6, max_iter: 1000, linear_solver: spral, bound_push: 1.0e-8,
+          bound_frac: 1.0e-8, mu_init: 1.0e-3}
 # The NLP is solved in warm-started stages (codesign_ocp/strategies/continuation.py): first the
 # problem's own design search (`design_search: hook`: single shooting over the six design
 # variables with CVODES sensitivities, the chain at rest solved inside the model), then the NLP

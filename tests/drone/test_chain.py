@@ -53,7 +53,9 @@ def test_the_files_load_and_their_nlps_build(capsys):
     for f, n in ((TWO, 2), (THREE, 3)):
         assert main(["check", str(f), *[a for s in COARSE for a in ("--set", s)]]) == 0
         out = capsys.readouterr().out
-        assert f"{17 * n} states, {3 * n} algebraics" in out and "6 design variables" in out
+        # per drone: 12 drone states, xs, lt, omega, eint (the NLP's pulley has no inertia);
+        # the chain at rest has no states, its unknowns (H, V0, Lg) are algebraic
+        assert f"{16 * n} states, {3 * n} algebraics" in out and "6 design variables" in out
     spec = load_problem(TWO)
     _, cfg, vopts = parse_options(spec.config["model"]["options"])
     assert cfg.params.n_drones == 2 and cfg.params.base == (0.0, 0.0, 30.0)
@@ -68,7 +70,7 @@ def test_the_nlp_grows_linearly_in_the_number_of_drones():
     for n in (1, 2, 3):
         nlp = TranscribedNLP(build_problem(chain_config(n)), "radau", 3)
         sizes.append(nlp.sizes())
-        assert nlp.nx == 17 * n and len(nlp.designs) == 6 and nlp.nw == 6 * n  # references
+        assert nlp.nx == 16 * n and len(nlp.designs) == 6 and nlp.nw == 6 * n  # references
     for key in ("n_variables", "n_constraints"):
         v = [s[key] for s in sizes]
         assert v[2] - v[1] == v[1] - v[0] > 0
@@ -79,7 +81,7 @@ def test_one_drone_in_the_two_drone_file_is_the_above_ground_problem():
     NLP of above_ground.yaml (same names, sizes and rest state)."""
     above = load_problem(ABOVE, COARSE)
     fl = above.config["model"]["options"]["flights"]
-    sets = [*COARSE, "model.options.configuration.drones=1",
+    sets = [*COARSE, "model.options.configuration.drones=1", "transcription.lift_designs=auto",
             f"model.options.flights.codesign={json.dumps(fl['codesign'])}",
             f"model.options.flights.long={json.dumps(fl['long'])}"]  # fmt: skip
     one = load_problem(TWO, sets)
