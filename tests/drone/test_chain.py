@@ -131,14 +131,14 @@ def test_validation_records_key_metrics_by_drone_and_station():
 
 
 def test_simulate_flies_the_two_drones(tmp_path, capsys):
-    """`codesign simulate two_drones.yaml --design RUN_DIR --flight long`: the run's design
-    over the long flight (here its first 5 s, 4-segment tethers), the records and the chain
-    figures."""
+    """`codesign simulate two_drones.yaml --design RUN_DIR --flight codesign`: the run's design
+    over the co-design flight (here its first 5 s, 4-segment tethers), the records per drone
+    and station, and the chain figures (the GIF is drawn for the long flight only)."""
     run = tmp_path / "run"
     run.mkdir()
     d = dict(xsmax=0.5, r=0.1, KINT=2.0, KPROP=10.0, XI=0.15, XII=0.35)
     (run / "summary.json").write_text(json.dumps({"design": d}))
-    long = {
+    short = {
         "times": [0, 5],
         "drones": [
             {"waypoints": [[20, 0, 20], [22, 2, 23]]},
@@ -146,15 +146,34 @@ def test_simulate_flies_the_two_drones(tmp_path, capsys):
         ],
     }
     out = tmp_path / "sim"
-    code = main(["simulate", str(TWO), "--design", str(run), "--flight", "long", "--out",
+    code = main(["simulate", str(TWO), "--design", str(run), "--flight", "codesign", "--out",
                  str(out), "--set", "model.options.validation.segments=4", "--set",
-                 f"model.options.flights.long={json.dumps(long)}"])  # fmt: skip
+                 f"model.options.flights.codesign={json.dumps(short)}"])  # fmt: skip
     assert code == 0
-    rec = json.loads((out / "summary.json").read_text())["validation"]["long"]
-    assert rec["completed"] and "mean_tracking_error_2" in rec["metrics"]
+    rec = json.loads((out / "summary.json").read_text())["validation"]["codesign"]
+    assert rec["completed"] and isinstance(rec["within_limits"], bool)
+    for k in (1, 2):
+        assert rec["metrics"][f"mean_tracking_error_{k}"] < rec["metrics"][f"max_tracking_error_{k}"]
+        assert rec["station_designs"][f"KINT_{k}"] == 2.0
     figs = {p.name for p in (out / "figures").iterdir()}
-    assert {"long_chain_positions.png", "long_chain_tensions.png", "long_chain_3d.png"} <= figs
+    chain = {f"codesign_chain_{n}.png" for n in ("positions", "tether_lengths", "springs",
+                                                  "tensions", "3d")}  # fmt: skip
+    assert chain <= figs and not any(f.endswith(".gif") for f in figs)
     capsys.readouterr()
+
+
+def test_the_chain_animation_is_a_gif_of_the_flight(tmp_path):
+    """The long flight's GIF: one frame per chosen instant, drawn from the simulation."""
+    from PIL import Image
+
+    from codesign_ocp.models.drone.chain_figures import chain_animation
+    from codesign_ocp.models.drone.simulation import simulate
+
+    cfg = chain_config(2, validation_segments=4)
+    res = simulate(cfg.validation_loop(), np.tile(D0, 2), cfg.flight)
+    path = chain_animation(res, tmp_path / "chain.gif", frames=4)
+    with Image.open(path) as im:
+        assert im.format == "GIF" and im.n_frames == 4
 
 
 @pytest.mark.parametrize(

@@ -85,7 +85,8 @@ def simulation_cases(
 ) -> dict:
     """``codesign simulate`` of a drone problem: the design (default: the initial one) flown by
     the validation model over the named flight (default: every flight) from its rest state;
-    records, trajectories, and the flight figures in ``folder/figures``."""
+    records, trajectories, and the flight figures in ``folder/figures`` (for a chain, its
+    figures as well, and the long flight as a GIF)."""
     from .chain_figures import chain_figures
     from .figures import flight_figures
 
@@ -106,6 +107,7 @@ def simulation_cases(
             "controls": {},
         }
         flight_figures({name: res}, Path(folder) / "figures", prefix=f"{name}_")
-        if res.loop.n_drones > 1:
-            chain_figures({name: res}, Path(folder) / "figures", prefix=f"{name}_")
+        if res.loop.n_drones > 1:  # the long flight also as a GIF (60 frames, about 10 s)
+            chain_figures({name: res}, Path(folder) / "figures", prefix=f"{name}_",
+                          animation=name == "long")  # fmt: skip
     return {"design": v["design"], "records": records, "trajectories": trajectories}
