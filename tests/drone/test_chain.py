@@ -17,6 +17,7 @@ from codesign_ocp.models.drone.config import DroneProblemConfig
 from codesign_ocp.models.drone.flights import THREE_CODESIGN, TWO_CODESIGN, flight
 from codesign_ocp.models.drone.problem import build_problem
 from codesign_ocp.models.drone.shooting import ShootingObjective
+from codesign_ocp.models.drone.simulation import simulate
 from codesign_ocp.models.drone.station import StationDesign, StationParams
 from codesign_ocp.models.drone.system import SystemParams
 from codesign_ocp.models.drone.tether import TetherParams
@@ -91,6 +92,14 @@ def test_one_drone_in_the_two_drone_file_is_the_above_ground_problem():
     assert "X" in [v.name for v in b.states]
     ia, ib = (np.array([v.init for v in n.states], float) for n in (a, b))
     np.testing.assert_allclose(ib, ia, rtol=1e-12, atol=1e-12)
+    # and the validation model flies the same numbers (first 3 s, 4-segment tether)
+    runs = []
+    for spec in (above, one):
+        _, cfg, _ = parse_options(spec.config["model"]["options"])
+        runs.append(simulate(cfg.validation_loop(4), cfg.design.vector, first_leg(cfg.flight, 3.0)))
+    assert runs[0].loop.state_names == runs[1].loop.state_names
+    np.testing.assert_allclose(runs[1].x, runs[0].x, rtol=1e-10, atol=1e-10)
+    assert runs[1].cost == pytest.approx(runs[0].cost, rel=1e-10) and runs[0].cost > 0
 
 
 def test_per_station_designs_name_each_station_and_agree_with_the_shared_design():
@@ -153,7 +162,9 @@ def test_simulate_flies_the_two_drones(tmp_path, capsys):
     rec = json.loads((out / "summary.json").read_text())["validation"]["codesign"]
     assert rec["completed"] and isinstance(rec["within_limits"], bool)
     for k in (1, 2):
-        assert rec["metrics"][f"mean_tracking_error_{k}"] < rec["metrics"][f"max_tracking_error_{k}"]
+        assert (
+            rec["metrics"][f"mean_tracking_error_{k}"] < rec["metrics"][f"max_tracking_error_{k}"]
+        )
         assert rec["station_designs"][f"KINT_{k}"] == 2.0
     figs = {p.name for p in (out / "figures").iterdir()}
     chain = {f"codesign_chain_{n}.png" for n in ("positions", "tether_lengths", "springs",
@@ -167,7 +178,6 @@ def test_the_chain_animation_is_a_gif_of_the_flight(tmp_path):
     from PIL import Image
 
     from codesign_ocp.models.drone.chain_figures import chain_animation
-    from codesign_ocp.models.drone.simulation import simulate
 
     cfg = chain_config(2, validation_segments=4)
     res = simulate(cfg.validation_loop(), np.tile(D0, 2), cfg.flight)
