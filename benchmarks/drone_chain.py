@@ -8,7 +8,10 @@ design, validated on both flights; the three-drone chain's long flight.
 
 - size: the co-design NLP of N = 1 (drone 1 of two_drones.yaml alone, its §5 flights),
   N = 2 (two_drones.yaml) and N = 3 (three_drones.yaml): the Problem's build (symbolic model,
-  rest state), the NLP's build, variables and constraints; the grid and tethers of the files;
+  rest state), the NLP's build, IPOPT's set-up, variables, constraints and nonzeros, and the
+  per-drone increments (linear growth: ratio 1); the grid and tethers of the files;
+- size_unlifted: the same without the files' design lifting (the dense design rows of the
+  Hessian make IPOPT's set-up superlinear);
 - initial: the initial design validated on both flights (51-segment tethers, exact law);
 - codesign / per_station: `codesign solve two_drones.yaml` (and with nlp.per_station=true),
   status, iterations, wall and CPU times (search and NLP), the NLP objective, the design
@@ -36,10 +39,12 @@ from codesign_ocp.io.loader import load_problem  # noqa: E402
 from codesign_ocp.models.drone.component import parse_options  # noqa: E402
 from codesign_ocp.models.drone.shooting import sequential_design  # noqa: E402
 from codesign_ocp.nlp import TranscribedNLP  # noqa: E402
+from codesign_ocp.report.sparsity import nlp_counts  # noqa: E402
+from codesign_ocp.solver import Solver  # noqa: E402
 
 FILES = ROOT / "problems" / "tethered_drone"
 TWO, THREE = FILES / "two_drones.yaml", FILES / "three_drones.yaml"
-PART_NAMES = ("size", "initial", "codesign", "per_station", "sequential", "three")
+PART_NAMES = ("size", "size_unlifted", "initial", "codesign", "per_station", "sequential", "three")
 
 
 def one_drone_overrides() -> list[str]:
@@ -53,15 +58,18 @@ def one_drone_overrides() -> list[str]:
     return sets
 
 
-def size(path: Path, overrides: list[str]) -> dict:
-    """Build times and size of a file's co-design NLP."""
+def size(path: Path, overrides: list[str], setup: bool = True) -> dict:
+    """Sizes and build times of a file's co-design NLP: the Problem (symbolic model and rest
+    state), the NLP's transcription, and IPOPT's set-up (the nlpsol object: derivative
+    functions and their sparsity), wall and CPU seconds each."""
     t, c = time.perf_counter(), time.process_time()
     spec = load_problem(path, overrides)
     t_problem, c_problem = time.perf_counter() - t, time.process_time() - c
     t, c = time.perf_counter(), time.process_time()
     nlp = TranscribedNLP(spec.problem, **dict(spec.transcription))
-    return {
+    out = {
         "load": load(),
+        "transcription": dict(spec.transcription),
         "time_problem_s": t_problem,
         "cpu_problem_s": c_problem,
         "time_build_s": nlp.time_build_s,
@@ -69,8 +77,29 @@ def size(path: Path, overrides: list[str]) -> dict:
         "n_states": nlp.nx,
         "n_algebraic": len(spec.problem.algebraics),
         "n_design": len(nlp.designs),
-        **nlp.sizes(),
+        **nlp_counts(nlp),
     }
+    if setup:
+        t, c = time.perf_counter(), time.process_time()
+        opts = dict(spec.solver_options)
+        Solver(nlp, opts, expand=bool(opts.pop("expand", False))).function()
+        out["time_ipopt_setup_s"] = time.perf_counter() - t
+        out["cpu_ipopt_setup_s"] = time.process_time() - c
+    out["load_after"] = load()
+    return out
+
+
+def growth(sizes: dict) -> dict:
+    """Per-drone increments of every count and time from N = 1 to 2 and 2 to 3, and their
+    ratio (1 for growth linear in N)."""
+    out = {}
+    for key, v1 in sizes["1"].items():
+        if not isinstance(v1, (int, float)) or key.startswith(("load", "n_design")):
+            continue
+        d12, d23 = sizes["2"][key] - v1, sizes["3"][key] - sizes["2"][key]
+        out[key] = {"from_1_to_2": d12, "from_2_to_3": d23,
+                    "ratio": d23 / d12 if d12 else None}  # fmt: skip
+    return out
 
 
 def tracking(records: dict) -> dict:
@@ -113,16 +142,19 @@ def main(argv=None) -> int:
         tmp.write_text(json.dumps(_jsonable(out), indent=2) + "\n")
         tmp.replace(path)
 
-    if "size" not in skip:
-        out["size"] = {
-            "1": size(TWO, one_drone_overrides()),
-            "2": size(TWO, []),
-            "3": size(THREE, []),
-        }
-        for n, s in out["size"].items():
-            print(f"N = {n}: {s['n_variables']} variables, {s['n_constraints']} constraints, "
-                  f"build {s['time_build_s']:.2f} s (problem {s['time_problem_s']:.1f} s), "
+    for key, sets in (("size", []), ("size_unlifted", ["transcription.lift_designs=false"])):
+        if key in skip:
+            continue
+        out[key] = {}
+        for n, (file, over) in (("1", (TWO, one_drone_overrides())), ("2", (TWO, [])),
+                                ("3", (THREE, []))):  # fmt: skip
+            s = out[key][n] = size(file, [*over, *sets])
+            print(f"{key} N = {n}: {s['n_variables']} variables, {s['n_constraints']} "
+                  f"constraints, problem {s['time_problem_s']:.1f} s, NLP build "
+                  f"{s['time_build_s']:.2f} s, IPOPT set-up {s['time_ipopt_setup_s']:.1f} s, "
                   f"load {s['load'][0]}", flush=True)  # fmt: skip
+            save()
+        out[key]["growth"] = growth(out[key])
         save()
     spec = load_problem(TWO)
     _, cfg, _ = parse_options(spec.config["model"]["options"])
