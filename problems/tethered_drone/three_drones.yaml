@@ -32,10 +32,12 @@ model:
       per_station: false          # one design shared by every station (SPEC §5)
       sharpness: 1000             # smoothing of every switch: width = scale / sharpness
       stops: true                 # stop springs in the NLP (false: 0 <= xs <= xsmax constrained)
-      # the NLP keeps this much more ground clearance than the limit (the dynamic tether of
-      # the validation model dips below the chain at rest by its waves: 0.23 m measured)
-      clearance_margin: 0.5
+      # the NLP keeps this much more ground clearance than the limit: a tether hanging below
+      # this base swings in the validation model (above_ground.yaml: with 0.5 m the co-design
+      # validated at 0.83 m, limit 1 m; with 1.5 m at 1.93 m)
+      clearance_margin: 1.5
       search_segments: 10         # the design search's chain (the NLP refines on `segments`)
+      search_ftol: 1.0e-5         # SLSQP's tolerance in the search (as above_ground.yaml)
       # the pulley's inertia in the NLP: without it c_p dxs/dt = F_w - ks xs + F_stop (with a
       # taut tether the pulley is a lightly damped mode near 90 rad/s, which h = 0.2 s cannot
       # resolve; the validation model keeps it)
@@ -127,9 +129,9 @@ solver:
   # bound_push, bound_frac, mu_init: every solve of this problem starts from a good point (the
   # design search's trajectory): IPOPT's default bound push (1 % of a range) would move the
   # design variables that the search left at their bounds and break that start (as in
-  # above_ground.yaml)
+  # above_ground.yaml; mu_init 1e-6 from a searched design with variables at their bounds)
   ipopt: {tol: 1.0e-6, max_iter: 1000, linear_solver: spral, bound_push: 1.0e-8,
-          bound_frac: 1.0e-8, mu_init: 1.0e-3}
+          bound_frac: 1.0e-8, mu_init: 1.0e-6}
 # The NLP is solved in warm-started stages (codesign_ocp/strategies/continuation.py): first the
 # problem's own design search (`design_search: hook`: single shooting over the six design
 # variables with CVODES sensitivities, the chain at rest solved inside the model), then the NLP
