@@ -2,8 +2,10 @@
 two-drone co-design (shared and per-station designs) against the initial and the sequential
 design, validated on both flights; the three-drone chain's long flight.
 
-    python benchmarks/drone_chain.py [--skip size,initial,codesign,per_station,sequential,three]
-                                     [--figures docs/results/figures] [--animation]
+    python benchmarks/drone_chain.py [--skip size,size_unlifted,initial,codesign,per_station,
+                                             sequential,three]
+                                     [--time-limit S] [--figures docs/results/figures]
+                                     [--animation]
                                      [--out benchmarks/results/drone_chain.json]
 
 - size: the co-design NLP of N = 1 (drone 1 of two_drones.yaml alone, its §5 flights),
@@ -41,6 +43,7 @@ from codesign_ocp.models.drone.shooting import sequential_design  # noqa: E402
 from codesign_ocp.nlp import TranscribedNLP  # noqa: E402
 from codesign_ocp.report.sparsity import nlp_counts  # noqa: E402
 from codesign_ocp.solver import Solver  # noqa: E402
+from codesign_ocp.stopping import time_limit  # noqa: E402
 
 FILES = ROOT / "problems" / "tethered_drone"
 TWO, THREE = FILES / "two_drones.yaml", FILES / "three_drones.yaml"
@@ -111,11 +114,14 @@ def tracking(records: dict) -> dict:
 
 
 def solved(path: Path, overrides: list[str]) -> tuple[dict, dict, object]:
-    """The file's co-design (as `codesign solve`), with CPU time and tracking errors."""
+    """The file's co-design (as `codesign solve`, within the file's `solver.time_limit_s`),
+    with CPU time and tracking errors."""
     spec = load_problem(path, overrides)
     _, cfg, _ = parse_options(spec.config["model"]["options"])
     c = time.process_time()
-    out, design = codesign(spec, cfg)
+    with time_limit(spec.time_limit_s):
+        out, design = codesign(spec, cfg)
+    out["time_limit_s"] = spec.time_limit_s
     out["cpu_total_s"] = time.process_time() - c
     out["tracking"] = tracking(out["validated"])
     v = out["validated"]["codesign"]
@@ -127,6 +133,9 @@ def solved(path: Path, overrides: list[str]) -> tuple[dict, dict, object]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--skip", default="", help=f"comma list of: {', '.join(PART_NAMES)}")
+    ap.add_argument("--time-limit", type=float, default=None,
+                    help="wall-clock limit of each co-design [s]: it stops there with the "
+                    "point reached")  # fmt: skip
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/drone_chain.json"))
     ap.add_argument("--figures", default=None, help="folder for the chain figures")
     ap.add_argument("--animation", action="store_true", help="also the long flight as a GIF")
@@ -169,7 +178,8 @@ def main(argv=None) -> int:
     for key, sets in (("codesign", []), ("per_station", ["model.options.nlp.per_station=true"])):
         if key in skip:
             continue
-        out[key], design, _ = solved(TWO, sets)
+        limit = [] if args.time_limit is None else [f"solver.time_limit_s={args.time_limit}"]
+        out[key], design, _ = solved(TWO, [*sets, *limit])
         designs[key] = design
         c = out[key]
         print(f"{key}: {c['status']}, {c['iterations']} iterations, {c['time_total_s']:.0f} s "
