@@ -422,7 +422,9 @@ class ClosedLoop:
     def rest_state(self, design: np.ndarray, p_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The static equilibrium of SPEC §3.3 for a numeric design (6 per station, or 6
         shared): every drone hovering under its controller at its reference p_ref (N x 3; it
-        settles slightly off: the position loops have no integral action), the tethers at rest,
+        settles off it: the position loops have no integral action, and a drone whose tethers
+        pull harder than its tilt limit can hold settles where they pull less — drone 1 of
+        two_drones.yaml 11.5 m short at the initial design, at 20 deg), the tethers at rest,
         each spring in the middle of its zone II (so the tension at its anchor equals ks·xs),
         the winches at rest, the integrals zero. Newton on the whole loop at rest from the
         catenaries that balance the springs with the drones at their references.
