@@ -91,15 +91,10 @@ def say(args: argparse.Namespace, text: str = "") -> None:
 def strategy_of(spec: ProblemSpec, name: str | None) -> tuple[str, dict]:
     """The strategy to run (--strategy, else the file's) and its options: the file's options
     belong to the file's strategy, so another one runs with its defaults."""
-    from .strategies import STRATEGIES
+    from .strategies.base import check_strategy_name
 
     strategy = name or spec.strategy
-    if strategy not in STRATEGIES:
-        raise InputError(
-            f"unknown strategy {strategy!r}; choose one of " + ", ".join(sorted(STRATEGIES)),
-            file=str(spec.path),
-            location="--strategy",
-        )
+    check_strategy_name(strategy, str(spec.path))
     return strategy, dict(spec.strategy_options) if strategy == spec.strategy else {}
 
 

@@ -235,23 +235,6 @@ class Problem:
                 raise ProblemError(f"problem {self.name!r}: extension {name!r} is not callable")
             setattr(self.extensions, name, fn)
 
-    # the same points under the names they had as ad-hoc attributes
-    @property
-    def design_search_hook(self) -> DesignSearch | None:
-        return self.extensions.design_search
-
-    @design_search_hook.setter
-    def design_search_hook(self, fn: DesignSearch | None) -> None:
-        self.extend(design_search=fn)
-
-    @property
-    def validation_hook(self) -> Validation | None:
-        return self.extensions.validation
-
-    @validation_hook.setter
-    def validation_hook(self, fn: Validation | None) -> None:
-        self.extend(validation=fn)
-
     # ---- declarations -------------------------------------------------------------------
     def _declare(self, kind: str, name: str, **kw: Any) -> ca.SX:
         if not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name):

@@ -9,7 +9,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..errors import ProblemError
+from ..errors import InputError, ProblemError
 from ..problem import Problem
 from ..solution import Solution
 from .options import DECLARED, Option, resolve
@@ -76,6 +76,16 @@ STRATEGIES: dict[str, StrategyFn] = {}
 #: the strategies that `codesign compare` runs by default (the ways of searching plant and
 #: control); the others are ways of getting one solve to converge (continuation)
 COMPARED: list[str] = []
+
+
+def check_strategy_name(name: str, file: str | None = None, location: str = "--strategy") -> None:
+    """InputError naming `location` (and `file`) unless `name` is a registered strategy."""
+    if name not in STRATEGIES:
+        raise InputError(
+            f"unknown strategy {name!r}; choose one of " + ", ".join(sorted(STRATEGIES)),
+            file=file,
+            location=location,
+        )
 
 
 def register(

@@ -115,18 +115,14 @@ def plan(
     replaced by the name instead) rather than setting the design variables' initial values
     after loading."""
     from ..io.loader import load_problem
-    from ..strategies import STRATEGIES
+    from ..strategies.base import check_strategy_name
 
     if starts < 1:
         raise InputError(f"{starts}: expected a number of starts >= 1", location="--starts")
     if not (tol > 0 and math.isfinite(tol)):
         raise InputError(f"{tol}: expected a positive tolerance", location="--tol")
-    if strategy is not None and strategy not in STRATEGIES:
-        raise InputError(
-            f"unknown strategy {strategy!r}; choose one of " + ", ".join(sorted(STRATEGIES)),
-            file=file,
-            location="--strategy",
-        )
+    if strategy is not None:
+        check_strategy_name(strategy, file)
     source = file_source(file)
     spec = load_problem(file, list(sets))
     box = design_box(spec.problem, file)

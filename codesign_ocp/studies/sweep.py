@@ -59,14 +59,10 @@ def plan(
     command: Sequence[str] = (),
 ) -> tuple[Study, Path]:
     """The sweep's points, checked (every point loads), and its folder; nothing is written."""
-    from ..strategies import STRATEGIES
+    from ..strategies.base import check_strategy_name
 
-    if strategy is not None and strategy not in STRATEGIES:
-        raise InputError(
-            f"unknown strategy {strategy!r}; choose one of " + ", ".join(sorted(STRATEGIES)),
-            file=file,
-            location="--strategy",
-        )
+    if strategy is not None:
+        check_strategy_name(strategy, file)
     source = file_source(file)
     points = sweep_points(varies, sets, zipped, warm, chain)
     config = validate_points(file, sets, points)

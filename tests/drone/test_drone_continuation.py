@@ -73,7 +73,7 @@ def test_design_search_hook_sets_the_start_design():
             },
         }
 
-    pb.design_search_hook = hook
+    pb.extend(design_search=hook)
     res = run_strategy(
         "continuation", pb, TRANSCRIPTION, {"tol": 1e-9}, design_search="hook", validate=False
     )

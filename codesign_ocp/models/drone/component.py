@@ -67,6 +67,14 @@ _VAL = {"segments", "N", "flight"}
 _CONF = {"base", "drones", "station_mass"}
 
 
+def _drone_key(msg: str) -> str:
+    """A Flight's message "drone2.waypoints...: ..." as the YAML key "drones[1].waypoints..."."""
+    if not msg.startswith("drone"):
+        return msg
+    k = int(msg[5 : msg.index(".")])
+    return f"drones[{k - 1}]" + msg[msg.index(".") :]
+
+
 def _keys(where: str, given: dict, allowed: set[str]) -> None:
     if not isinstance(given, dict):
         raise ProblemError(f"{where}: must be a mapping, got {given!r}")
@@ -134,11 +142,7 @@ def _flight(where: str, spec: dict | None, default: Flight, name: str, n_drones:
     try:
         return Flight(name, tuple(refs), float(spec.get("dt", default.dt)))
     except ValueError as e:
-        msg = str(e)
-        if msg.startswith("drone"):
-            k = int(msg[5 : msg.index(".")])
-            msg = f"drones[{k - 1}]" + msg[msg.index(".") :]
-        raise ProblemError(f"{where}.{msg}") from None
+        raise ProblemError(f"{where}.{_drone_key(str(e))}") from None
 
 
 def parse_options(options: dict | None) -> tuple[str, DroneProblemConfig, dict]:
@@ -193,11 +197,7 @@ def parse_options(options: dict | None) -> tuple[str, DroneProblemConfig, dict]:
         try:
             fl.check(params.base, teth.ground_z, stat.L_tot)
         except ValueError as e:
-            msg = str(e)
-            if msg.startswith("drone"):
-                k = int(msg[5 : msg.index(".")])
-                msg = f"drones[{k - 1}]" + msg[msg.index(".") :]
-            raise ProblemError(f"{at}.{msg}") from None
+            raise ProblemError(f"{at}.{_drone_key(str(e))}") from None
         parsed[key] = fl
     nlp = dict(o.get("nlp") or {})
     _keys(f"{w}.nlp", nlp, _NLP)
