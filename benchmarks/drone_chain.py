@@ -2,8 +2,8 @@
 two-drone co-design (shared and per-station designs) against the initial and the sequential
 design, validated on both flights; the three-drone chain's long flight.
 
-    python benchmarks/drone_chain.py [--skip size,size_unlifted,initial,codesign,per_station,
-                                             sequential,three]
+    python benchmarks/drone_chain.py [--skip size,size_unlifted,initial,search,codesign,
+                                             per_station,sequential,three]
                                      [--time-limit S] [--figures docs/results/figures]
                                      [--animation]
                                      [--out benchmarks/results/drone_chain.json]
@@ -15,6 +15,8 @@ design, validated on both flights; the three-drone chain's long flight.
 - size_unlifted: the same without the files' design lifting (the dense design rows of the
   Hessian make IPOPT's set-up superlinear);
 - initial: the initial design validated on both flights (51-segment tethers, exact law);
+- search: the design search alone (the co-design's first stage), shared and per station, as
+  shipped and with the rest state's Newton started per trial design (`RestStartPerDesign`);
 - codesign / per_station: `codesign solve two_drones.yaml` (and with nlp.per_station=true),
   status, iterations, wall and CPU times (search and NLP), the NLP objective, the design
   validated on both flights with the metrics per drone and station;
@@ -33,13 +35,19 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.drone import _jsonable, brief, codesign, load, validated  # noqa: E402
 from codesign_ocp.io.loader import load_problem  # noqa: E402
 from codesign_ocp.models.drone.component import parse_options  # noqa: E402
-from codesign_ocp.models.drone.shooting import sequential_design  # noqa: E402
+from codesign_ocp.models.drone.shooting import (  # noqa: E402
+    ShootingObjective,
+    sequential_design,
+    single_shooting,
+)
 from codesign_ocp.nlp import TranscribedNLP  # noqa: E402
 from codesign_ocp.report.sparsity import nlp_counts  # noqa: E402
 from codesign_ocp.solver import Solver  # noqa: E402
@@ -47,7 +55,16 @@ from codesign_ocp.stopping import time_limit  # noqa: E402
 
 FILES = ROOT / "problems" / "tethered_drone"
 TWO, THREE = FILES / "two_drones.yaml", FILES / "three_drones.yaml"
-PART_NAMES = ("size", "size_unlifted", "initial", "codesign", "per_station", "sequential", "three")
+PART_NAMES = (
+    "size",
+    "size_unlifted",
+    "initial",
+    "search",
+    "codesign",
+    "per_station",
+    "sequential",
+    "three",
+)
 
 
 def one_drone_overrides() -> list[str]:
@@ -130,6 +147,46 @@ def solved(path: Path, overrides: list[str]) -> tuple[dict, dict, object]:
     return out, design, cfg
 
 
+class RestStartPerDesign(ShootingObjective):
+    """Experiment: the search's rest-state rootfinder started from each trial design's own
+    rest state (`ClosedLoop.rest_state`) instead of the initial design's, which is far from
+    the rest state of other designs when a drone rests at its tilt limit (two drones)."""
+
+    def evaluate(self, d):
+        d = np.asarray(d, float).ravel()
+        if self._last is None or not np.array_equal(self._last[0], d):
+            loop = self.cfg.search_loop(float(self.cfg.sharpness))
+            unknown, _, _ = loop.rest_roles
+            try:
+                xr, zr = loop.rest_state(d, self.cfg.flight.start())
+                self.u0 = np.r_[xr[unknown], zr]
+            except (ValueError, RuntimeError):  # no rest state: the shipped start
+                pass
+        return super().evaluate(d)
+
+
+def searches() -> dict:
+    """The design search alone (the co-design's first stage), shared and per station, as
+    shipped and with the rest start per design, each design validated on both flights."""
+    out = {}
+    for key, sets in (("shared", []), ("per_station", ["model.options.nlp.per_station=true"])):
+        spec = load_problem(TWO, sets)
+        _, cfg, _ = parse_options(spec.config["model"]["options"])
+        for start, cls in (("shipped", ShootingObjective), ("per_design", RestStartPerDesign)):
+            c = time.process_time()
+            s = single_shooting(cfg, objective=cls(cfg))
+            rec = validated(s.design, cfg)
+            out[f"{key}_{start}"] = {
+                "objective": s.objective, "success": s.success, "design": s.design,
+                "time_s": s.time_s, "cpu_s": time.process_time() - c, "stages": s.stages,
+                "validated": rec, "tracking": tracking(rec), "load": load(),
+            }  # fmt: skip
+            print(f"search {key}, rest start {start}: J = {s.objective:.4f}, "
+                  f"{s.stages[0]['failed_simulations']} of {s.stages[0]['simulations']} "
+                  f"simulations failed, {s.time_s:.0f} s; {brief(rec)}", flush=True)  # fmt: skip
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--skip", default="", help=f"comma list of: {', '.join(PART_NAMES)}")
@@ -174,6 +231,9 @@ def main(argv=None) -> int:
         out["initial"] = {"validated": rec, "tracking": tracking(rec),
                           "time_s": time.perf_counter() - t, "load": load()}  # fmt: skip
         print(f"initial design: {brief(rec)}", flush=True)
+        save()
+    if "search" not in skip:
+        out["search"] = searches()
         save()
     for key, sets in (("codesign", []), ("per_station", ["model.options.nlp.per_station=true"])):
         if key in skip:
