@@ -107,7 +107,7 @@ def simulation_cases(
             "controls": {},
         }
         flight_figures({name: res}, Path(folder) / "figures", prefix=f"{name}_")
-        if res.loop.n_drones > 1:  # the long flight also as a GIF (60 frames, about 10 s)
+        if res.loop.n_drones > 1:  # the long flight also as a GIF (60 frames, 4.7 s)
             chain_figures({name: res}, Path(folder) / "figures", prefix=f"{name}_",
                           animation=name == "long")  # fmt: skip
     return {"design": v["design"], "records": records, "trajectories": trajectories}
