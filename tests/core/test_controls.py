@@ -7,6 +7,7 @@ from codesign_ocp import examples
 from codesign_ocp.errors import ProblemError
 from codesign_ocp.nlp import TranscribedNLP
 from codesign_ocp.problem import Problem
+from codesign_ocp.refine import refine
 from codesign_ocp.simulation import simulate
 from codesign_ocp.solver import Solver
 
@@ -41,16 +42,40 @@ def test_scheme_defaults(scheme, degree, kind, size):
 
 def test_hypersensitive_node_controls_fix_the_held_control_error():
     """Issue 14: with the input held per interval Radau-3 at N = 50 is 5.9 % high; with node
-    controls it is 7e-4 (pre-asymptotic: 4e-5 at N = 100, then order 5)."""
+    controls the uniform mesh is 7e-4 high, and that is the scheme's truncation error, not the
+    parameterization: the error falls at Radau-3's order 5 (observed 4.6 from N = 100 to 200)."""
     J = examples.HYPERSENSITIVE_10_J
     held = examples.hypersensitive(N=50)
     held.variables["u"].parameterization = "constant"
     assert solve(held, "radau", 3).objective / J - 1 == pytest.approx(0.059, abs=2e-3)
-    node = solve(examples.hypersensitive(N=50), "radau", 3).objective
-    assert abs(node / J - 1) < 1e-3
-    fine = solve(examples.hypersensitive(N=100), "radau", 3).objective
-    assert abs(fine / J - 1) < 1e-4
+    err = {
+        N: solve(examples.hypersensitive(N=N), "radau", 3).objective / J - 1 for N in (50, 100, 200)
+    }
+    assert 5e-4 < err[50] < 1e-3
+    assert np.log2(err[100] / err[200]) > 4.5
     assert abs(solve(examples.hypersensitive(N=50), "legendre", 3).objective / J - 1) < 1e-4
+
+
+def test_hypersensitive_radau_within_1e4_on_50_intervals_placed_in_the_boundary_layers():
+    """Issue 14's target, Radau-3 with 50 intervals within 1e-4 of the published optimum, needs
+    the intervals where the solution changes (boundary layers about 1 time unit wide at both
+    ends): 50 intervals clustered there by a cosine map give 2e-6, and mesh refinement from
+    20 uniform intervals (tol 1e-5) gets within 1e-4 with at most 50 intervals."""
+    J = examples.HYPERSENSITIVE_10_J
+    s = np.linspace(0.0, 1.0, 51)
+    clustered = np.diff((1.0 - np.cos(np.pi * s)) / 2.0)
+    sol = solve(examples.hypersensitive(N=50, mesh=clustered), "radau", 3)
+    assert abs(sol.objective / J - 1) < 1e-4
+    ref = refine(
+        examples.hypersensitive(N=20),
+        {"scheme": "radau", "degree": 3},
+        {"print_level": 0},
+        tol=1e-5,
+        max_rounds=6,
+    )
+    last = ref.rounds[-1]
+    assert last.intervals["s"] <= 50
+    assert abs(last.objective / J - 1) < 1e-4
 
 
 @pytest.mark.parametrize("scheme,degree", SCHEMES)
