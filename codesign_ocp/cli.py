@@ -102,7 +102,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     """`codesign solve`: run the strategy in a child process (Ctrl-C, time limit), write the
     run folder."""
     from .report.progress import ProgressLine
-    from .stopping import counting_sigint
+    from .stopping import TERMINATED, counting_sigint
     from .strategies.isolated import run_isolated
 
     spec = load_spec(args.file, args.set)
@@ -128,9 +128,11 @@ def cmd_solve(args: argparse.Namespace) -> int:
             **options,
         )
         if run.result is None:
+            if run.stopped == TERMINATED:
+                raise Terminated
             raise Stopped(f"{PROGRAM}: {run.stopped} before there was a result; nothing written")
         result = run.result
-        with counting_sigint():  # Ctrl-C now: the result is written all the same
+        with counting_sigint(sigterm=True):  # Ctrl-C, SIGTERM now: written all the same
             summary = rf.write_solve_folder(
                 tmp,
                 result,
@@ -142,6 +144,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
                 staged=False,
             )
     print_solve_summary(args, summary, out)
+    if run.stopped == TERMINATED:
+        return EXIT_TERMINATED
     return EXIT_OK if summary["success"] else EXIT_FAILED
 
 

@@ -22,8 +22,10 @@ from contextlib import contextmanager
 from typing import Any
 
 INTERRUPTED = "interrupted"
+#: a SIGTERM (a job scheduler's wall time, `kill`, `timeout`): stopped like Ctrl-C
+TERMINATED = "terminated (SIGTERM)"
 #: codes a parent process writes into the shared stop value
-CODES = {1: INTERRUPTED, 2: "time limit"}
+CODES = {1: INTERRUPTED, 2: "time limit", 3: TERMINATED}
 
 
 def time_limit_reason(limit_s: float) -> str:
@@ -84,21 +86,29 @@ def time_limit(limit_s: float | None) -> Iterator[StopRequest]:
 
 
 class counting_sigint:  # noqa: N801 (a context manager, named as one)
-    """Within the block, Ctrl-C is counted (`count`) instead of raising KeyboardInterrupt
-    (main thread only; elsewhere signals are left alone)."""
+    """Within the block, Ctrl-C is counted (`count`) instead of raising KeyboardInterrupt, and
+    with `sigterm=True` SIGTERM too (`terminated`) instead of its handler's action (main
+    thread only; elsewhere signals are left alone)."""
 
-    def __init__(self) -> None:
+    def __init__(self, sigterm: bool = False) -> None:
         self.count = 0
-        self.previous: Any = None
+        self.terminated = 0
+        self.sigterm = sigterm
+        self.previous: dict[int, Any] = {}
 
     def __enter__(self) -> counting_sigint:
         if threading.current_thread() is threading.main_thread():
-            self.previous = signal.signal(signal.SIGINT, self._handler)
+            self.previous[signal.SIGINT] = signal.signal(signal.SIGINT, self._handler)
+            if self.sigterm:
+                self.previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, self._handler)
         return self
 
     def _handler(self, signum: int, frame: Any) -> None:
-        self.count += 1
+        if signum == signal.SIGTERM:
+            self.terminated += 1
+        else:
+            self.count += 1
 
     def __exit__(self, *exc: Any) -> None:
-        if self.previous is not None:
-            signal.signal(signal.SIGINT, self.previous)
+        for signum, previous in self.previous.items():
+            signal.signal(signum, previous)

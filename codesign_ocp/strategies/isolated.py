@@ -36,7 +36,7 @@ from ..errors import CodesignError
 from ..nlp import TranscribedNLP
 from ..problem import Problem
 from ..solution import Solution
-from ..stopping import INTERRUPTED, STOP, counting_sigint, time_limit_reason
+from ..stopping import INTERRUPTED, STOP, TERMINATED, counting_sigint, time_limit_reason
 from .base import StrategyResult, interrupted_result, run_strategy
 
 #: seconds a child may take to answer a stop request before it is killed
@@ -140,7 +140,9 @@ def _child(
     code = 0
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        # SIGTERM to the child alone (or to the whole process group, as a job scheduler
+        # sends it): stop at the next iteration and send back the point reached
+        signal.signal(signal.SIGTERM, lambda signum, frame: STOP.request(TERMINATED))
         STOP.shared, STOP.sink, STOP.limit_s = stop, buffer.write, limit_s
         try:
             out: tuple = ("ok", job())
@@ -183,7 +185,7 @@ def run_in_child(
     buffer = IterateBuffer(ctx, nlp)
     deadline = None if time_limit_s is None else time.monotonic() + float(time_limit_s)
     reason, asked_at, chunks, ended = None, None, [], False
-    with counting_sigint() as sigint:
+    with counting_sigint(sigterm=True) as sigint:
         sys.stdout.flush()
         sys.stderr.flush()
         rfd, wfd = os.pipe()
@@ -203,7 +205,9 @@ def run_in_child(
                         chunks.append(chunk)
                         continue
                     now = time.monotonic()
-                    if reason is None and sigint.count:
+                    if reason is None and sigint.terminated:
+                        reason, stop.value, asked_at = TERMINATED, 3, now
+                    elif reason is None and sigint.count:
                         reason, stop.value, asked_at = INTERRUPTED, 1, now
                     elif reason is None and deadline is not None and now >= deadline:
                         reason, stop.value, asked_at = time_limit_reason(time_limit_s), 2, now
@@ -212,6 +216,8 @@ def run_in_child(
             if not ended:
                 os.kill(pid, signal.SIGKILL)
             os.waitpid(pid, 0)
+            if reason is None and sigint.terminated:  # came as the child sent its result
+                reason = TERMINATED
         except BaseException:  # SIGTERM, say: the child goes too
             try:
                 os.kill(pid, signal.SIGKILL)
@@ -277,6 +283,8 @@ def run_isolated(
     )
     if message is not None and message[0] == "ok":
         res = result_from_payload(nlp, message[1], transcription)
+        if res.interrupted and reason is None:  # the child alone was sent SIGTERM
+            reason = res.solution.status
         return IsolatedRun(res, iterates, False, reason if res.interrupted else None)
     if message is not None:
         _, error, text = message

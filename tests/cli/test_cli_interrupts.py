@@ -207,8 +207,35 @@ def test_ctrl_c_in_a_codesign_process_writes_the_point_reached_marked(workdir):
     assert temp_leftovers(workdir) == []
 
 
-def test_sigterm_removes_the_staged_folder(workdir):
+def test_sigterm_writes_the_point_reached_marked(workdir):
+    """A job scheduler's wall time (SIGTERM, then SIGKILL after a grace period) ends the solve
+    like Ctrl-C: the point reached is written, marked, and the exit code says SIGTERM."""
     done = _run_and_signal(workdir, signal.SIGTERM)
-    assert done.returncode == 143
-    assert "terminated" in one_error_line(done.stderr.splitlines()[-1])
-    assert not (workdir / "runs" / "cart_pole").exists() and temp_leftovers(workdir) == []
+    assert done.returncode == 143, done.stderr
+    run = workdir / "runs" / "cart_pole"
+    s = summary(run)
+    assert s["interrupted"] is True and s["success"] is False
+    assert s["status"] == "terminated (SIGTERM)"
+    assert (run / "trajectories.npz").is_file() and temp_leftovers(workdir) == []
+
+
+def test_sigterm_to_the_solving_process_alone_stops_it_with_its_point(workdir, monkeypatch):
+    def terminated(*_):
+        os.kill(os.getpid(), signal.SIGTERM)  # the child: the process that runs IPOPT
+
+    monkeypatch.setitem(STRATEGIES, "term", strategy_with(terminated, at=3))
+    assert solve(*ENDLESS, "--strategy", "term") == 143
+    s = summary(workdir / "runs" / "cart_pole")
+    assert s["status"] == "terminated (SIGTERM)" and s["iterations"] >= 3
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+
+def test_sigterm_before_a_result_writes_nothing(workdir, monkeypatch, capsys):
+    def sent_then_stuck(*args, **kw):
+        os.kill(os.getppid(), signal.SIGTERM)
+        stuck()
+
+    monkeypatch.setitem(STRATEGIES, "stuck", sent_then_stuck)
+    assert solve("--strategy", "stuck") == 143
+    assert not (workdir / "runs").exists() and temp_leftovers(workdir) == []
+    assert "terminated" in one_error_line(capsys.readouterr().err)
