@@ -6,6 +6,7 @@ import inspect
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -158,6 +159,8 @@ def run_strategy(
 
     options = resolve(name, options)
     t = time.perf_counter()
+    record = _StageRecord()
+    token = _RUNNING.set(record)
     try:
         with one_thread(), time_limit(time_limit_s):
             res = fn(
@@ -168,15 +171,46 @@ def run_strategy(
                 **options,
             )
     except SolveInterrupted as stop:  # keep what the stopped solve had reached
-        res = interrupted_result(name, stop.solution, stop.reason)
+        res = interrupted_result(name, stop.solution, stop.reason, record.stages)
+    finally:
+        _RUNNING.reset(token)
     res.time_s = time.perf_counter() - t
     return res
 
 
-def interrupted_result(name: str, sol: Solution, reason: str) -> StrategyResult:
-    """The result of a strategy stopped early: the point reached, its reason as the status."""
+class _StageRecord:
+    """The stages list of the strategy `run_strategy` is running (taken by its first
+    `running_stages` call)."""
+
+    def __init__(self) -> None:
+        self.stages: list[dict] = []
+        self.taken = False
+
+
+_RUNNING: ContextVar[_StageRecord | None] = ContextVar("running_stages", default=None)
+
+
+def running_stages(first: Sequence[dict] = ()) -> list[dict]:
+    """The list a strategy records its stages in (starting with `first`). When a solve stops
+    the strategy early (Ctrl-C, a time limit, SIGTERM), its result keeps the stages recorded
+    before the stop (a design search's, say). Outside `run_strategy`, or at a second call
+    within one strategy run, a list of its own."""
+    record = _RUNNING.get()
+    if record is None or record.taken:
+        return list(first)
+    record.taken = True
+    record.stages.extend(first)
+    return record.stages
+
+
+def interrupted_result(
+    name: str, sol: Solution, reason: str, earlier: Sequence[dict] = ()
+) -> StrategyResult:
+    """The result of a strategy stopped early: the point reached, its reason as the status;
+    `earlier`: the stages completed before the stop."""
     stage = {**stage_summary("stopped", sol), "status": reason}
-    return StrategyResult(name, sol, False, reason, sol.iterations, 0.0, [stage], True)
+    stages = [*earlier, stage]
+    return StrategyResult(name, sol, False, reason, sol.iterations, 0.0, stages, True)
 
 
 class CoDesignSetup:

@@ -50,7 +50,7 @@ import numpy as np
 from ..errors import ProblemError, SolveError
 from ..problem import Problem
 from ..solution import Solution
-from .base import CoDesignSetup, StrategyResult, register, stage_summary
+from .base import CoDesignSetup, StrategyResult, register, running_stages, stage_summary
 from .options import Option
 
 
@@ -366,7 +366,7 @@ def continuation(
         if not values:
             raise ProblemError("continuation: `values` is needed with `parameter`")
     params = {parameter: float(values[0])} if parameter else {}
-    stages: list[dict] = []
+    stages = running_stages()
     t0 = time.perf_counter()
     fixed = problem.initial_design()
     sim_params = {**params, **(start_parameters or {})}

@@ -20,7 +20,14 @@ from scipy.optimize import minimize
 from ..problem import Problem
 from ..solution import Solution
 from . import options as opt
-from .base import CoDesignSetup, StrategyResult, register, setup_for, stage_summary
+from .base import (
+    CoDesignSetup,
+    StrategyResult,
+    register,
+    running_stages,
+    setup_for,
+    stage_summary,
+)
 from .options import PASSIVE_INPUT, PLANT_GROUP, Option
 from .partial import passive_stage
 
@@ -211,7 +218,7 @@ def nested(
     """Plant searched by SLSQP outside, the inner NLP solved to optimality (gradient by the
     envelope theorem)."""
     setup = setup_for(problem, transcription, solver_options, plant_group)
-    stages = []
+    stages = running_stages()
     if start == "passive":
         first, stage = passive_stage(setup, passive_input, guess, "plant (passive), outer start")
         stages.append(stage)

@@ -11,7 +11,14 @@ from typing import Any
 
 from ..problem import Problem
 from ..solution import Solution
-from .base import CoDesignSetup, StrategyResult, register, setup_for, stage_summary
+from .base import (
+    CoDesignSetup,
+    StrategyResult,
+    register,
+    running_stages,
+    setup_for,
+    stage_summary,
+)
 from .options import PASSIVE_INPUT, PLANT_GROUP, Option
 
 
@@ -75,8 +82,10 @@ def sequential(
     """The passive plant, then the control for that plant."""
     setup = setup_for(problem, transcription, solver_options, plant_group)
     s1, stage = passive_stage(setup, passive_input, guess)
+    stages = running_stages([stage])
     s2 = _control_only(setup, s1)
-    return _result("sequential", s2, [stage, stage_summary("control", s2)])
+    stages.append(stage_summary("control", s2))
+    return _result("sequential", s2, stages)
 
 
 @register(
@@ -114,7 +123,7 @@ def iterative(
     current control, then the control for the new plant."""
     setup = setup_for(problem, transcription, solver_options, plant_group)
     sol, stage = passive_stage(setup, passive_input, guess)
-    stages = [stage]
+    stages = running_stages([stage])
     sol = _control_only(setup, sol)
     stages.append(stage_summary("control, cycle 1", sol))
     best, converged = sol, False

@@ -65,3 +65,22 @@ def test_design_search_extension_sets_the_start_design():
 def test_the_drone_component_declares_both():
     p = load_problem(ROOT / "problems" / "tethered_drone" / "ground_short.yaml").problem
     assert p.extensions.design_search is not None and p.extensions.validation is not None
+
+
+def test_a_stop_after_the_design_search_keeps_the_search_in_the_result():
+    """A time limit or Ctrl-C during the NLP that follows the design search: the result is the
+    point reached, and its stages still hold the search (it had lost them)."""
+    from codesign_ocp.stopping import STOP
+
+    p = examples.actuator_sizing(N=20)
+
+    def search_then_stop(parameters):
+        STOP.request("time limit (1 s) reached")  # as if the limit passed right after it
+        stage = {"stage": "design search: test", "status": "done", "success": True}
+        return {"design": {"b": 1.25}, "stage": {**stage, "objective": 1.0, "iterations": 3}}
+
+    p.extend(design_search=search_then_stop)
+    res = continuation(p, design_search="hook")
+    assert res.interrupted and res.status == "time limit (1 s) reached"
+    assert [s["stage"] for s in res.stages][0] == "design search: test"
+    assert res.stages[-1]["status"] == "time limit (1 s) reached"
