@@ -41,6 +41,9 @@ class StopRequest:
         self.limit_s: float | None = None
         #: a multiprocessing value a parent process sets (a key of CODES)
         self.shared: Any = None
+        #: a multiprocessing value this process sets to 1 once it has seen the parent's request
+        #: (it is then winding up: the parent gives it longer before killing it)
+        self.seen: Any = None
         #: called with (nlp, w, p, iteration, objective) at every IPOPT iteration
         self.sink: Callable[..., None] | None = None
         #: how many `time_limit` blocks are open (0: a lone solve owns the request)
@@ -55,6 +58,8 @@ class StopRequest:
                 if code == 2
                 else CODES.get(code, INTERRUPTED)
             )
+            if self.seen is not None:
+                self.seen.value = 1
         if self.reason is None and self.deadline is not None and time.monotonic() >= self.deadline:
             self.reason = time_limit_reason(self.limit_s or math.nan)
         return self.reason

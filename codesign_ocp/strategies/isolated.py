@@ -2,12 +2,14 @@
 
 IPOPT only looks at a stop request between iterations; one factorization (or a CasADi call)
 can take minutes. `run_isolated` forks a child that runs the strategy and sends back its
-result; the parent keeps SIGINT to itself. On Ctrl-C or at the time limit the parent asks the
-child to stop (shared memory, seen by every Solver's iteration callback: the child's strategy
-then returns the point reached, as in-process); a child that has not answered `grace_s`
-seconds later is killed, and the result is built from the last IPOPT iterate of the full
-problem, which the child copies into shared memory at every iteration. The parent's own NLP
-(the same problem and transcription) turns what comes back into a `StrategyResult`.
+result; the parent keeps SIGINT and SIGTERM to itself. On Ctrl-C, SIGTERM or at the time limit
+the parent asks the child to stop (shared memory, seen by every Solver's iteration callback and
+by a design search between simulations: the child's strategy then returns the point reached,
+as in-process); a child that has not answered `grace_s` seconds later is killed (one that has
+seen the request, or has no IPOPT iterate yet, after `wind_up_s`), and the result is built
+from the last IPOPT iterate of the full problem, which the child copies into shared memory at
+every iteration. The parent's own NLP (the same problem and transcription) turns what comes
+back into a `StrategyResult`.
 
 Used by `codesign solve`; any caller that wants a bounded, interruptible strategy run (a study
 engine, say) can call it the same way.
@@ -41,6 +43,11 @@ from .base import StrategyResult, interrupted_result, run_strategy
 
 #: seconds a child may take to answer a stop request before it is killed
 GRACE_S = 1.5
+#: seconds a child that has seen the request (between IPOPT iterations, or in a design search
+#: between simulations) may take to send what it has reached
+WIND_UP_S = 30.0
+#: the same after a SIGTERM (job schedulers send SIGKILL some seconds later: Slurm 30 s)
+SIGTERM_WIND_UP_S = 10.0
 _POLL_S = 0.05
 
 
@@ -125,6 +132,11 @@ class IterateBuffer:
         a[2 + self.nw :] = np.nan if p is None else p
         self.valid.value = slot
 
+    @property
+    def empty(self) -> bool:
+        """No iterate written yet."""
+        return self.valid.value < 0
+
     def read(self) -> tuple[int, np.ndarray, np.ndarray] | None:
         slot = self.valid.value
         if slot < 0:
@@ -134,7 +146,12 @@ class IterateBuffer:
 
 
 def _child(
-    wfd: int, stop: Any, buffer: IterateBuffer, limit_s: float | None, job: Callable[[], Any]
+    wfd: int,
+    stop: Any,
+    seen: Any,
+    buffer: IterateBuffer,
+    limit_s: float | None,
+    job: Callable[[], Any],
 ) -> None:
     """The forked child: run the job, pickle what it gave into the pipe, exit (never returns)."""
     code = 0
@@ -143,7 +160,7 @@ def _child(
         # SIGTERM to the child alone (or to the whole process group, as a job scheduler
         # sends it): stop at the next iteration and send back the point reached
         signal.signal(signal.SIGTERM, lambda signum, frame: STOP.request(TERMINATED))
-        STOP.shared, STOP.sink, STOP.limit_s = stop, buffer.write, limit_s
+        STOP.shared, STOP.seen, STOP.sink, STOP.limit_s = stop, seen, buffer.write, limit_s
         try:
             out: tuple = ("ok", job())
         except BaseException as e:  # noqa: BLE001 (everything goes back to the parent)
@@ -172,16 +189,21 @@ def run_in_child(
     time_limit_s: float | None = None,
     grace_s: float = GRACE_S,
     meanwhile: Callable[[], AbstractContextManager] | None = None,
+    wind_up_s: float = WIND_UP_S,
 ) -> tuple[tuple | None, tuple | None, str | None]:
     """Run `job()` in a forked child; returns (the child's message or None if it was killed or
     died, the last iterate of `nlp`'s size or None, the stop reason or None). `meanwhile()`: a
     context the parent holds while the child runs (entered after the fork, so that no thread
-    of the parent is forked). A plain `os.fork`, not multiprocessing: it also works from a
+    of the parent is forked). A child that does not answer a stop request within `grace_s`
+    is killed; one that has seen it (`STOP.check` in the child), or has sent no IPOPT iterate
+    yet (a kill would leave nothing), within `wind_up_s` (10 s at most after a SIGTERM); a
+    second Ctrl-C or SIGTERM kills it at once. A plain
+    `os.fork`, not multiprocessing: it also works from a
     daemonic process (a worker of a pool, of a study engine).
 
     The message is ("ok", value) or ("error", exception or None, traceback text)."""
     ctx = mp.get_context("fork")  # shared memory that a fork shares
-    stop = ctx.RawValue("i", 0)
+    stop, seen = ctx.RawValue("i", 0), ctx.RawValue("i", 0)
     buffer = IterateBuffer(ctx, nlp)
     deadline = None if time_limit_s is None else time.monotonic() + float(time_limit_s)
     reason, asked_at, chunks, ended = None, None, [], False
@@ -192,7 +214,7 @@ def run_in_child(
         pid = os.fork()
         if pid == 0:
             os.close(rfd)
-            _child(wfd, stop, buffer, time_limit_s, job)
+            _child(wfd, stop, seen, buffer, time_limit_s, job)
         os.close(wfd)
         try:
             with (meanwhile or nullcontext)():
@@ -211,8 +233,17 @@ def run_in_child(
                         reason, stop.value, asked_at = INTERRUPTED, 1, now
                     elif reason is None and deadline is not None and now >= deadline:
                         reason, stop.value, asked_at = time_limit_reason(time_limit_s), 2, now
-                    if asked_at is not None and now - asked_at > grace_s:
-                        break  # stuck (inside a factorization, say): killed below
+                    if asked_at is not None:
+                        if sigint.count + sigint.terminated > 1:
+                            break  # asked twice: at once
+                        # a child that has seen the request, or has no IPOPT iterate a kill
+                        # would keep (a design search, a set-up), is given time to wind up
+                        patient = seen.value or buffer.empty
+                        wait = wind_up_s if patient else grace_s
+                        if reason == TERMINATED:  # a scheduler's SIGKILL follows
+                            wait = min(wait, SIGTERM_WIND_UP_S)
+                        if now - asked_at > max(wait, grace_s):
+                            break  # stuck (inside a factorization, say): killed below
             if not ended:
                 os.kill(pid, signal.SIGKILL)
             os.waitpid(pid, 0)

@@ -131,7 +131,11 @@ def test_ctrl_c_inside_a_call_that_does_not_return_stops_it(workdir, monkeypatch
 
 
 def test_ctrl_c_before_a_result_writes_nothing(workdir, monkeypatch, capsys):
+    """Before any IPOPT iterate the child is given time to wind up; pressed twice, it goes."""
+
     def pressed_then_stuck(*args, **kw):
+        ctrl_c()
+        time.sleep(0.5)
         ctrl_c()
         stuck()
 
@@ -140,6 +144,22 @@ def test_ctrl_c_before_a_result_writes_nothing(workdir, monkeypatch, capsys):
     assert not (workdir / "runs").exists() and temp_leftovers(workdir) == []
     assert "interrupted before there was a result" in one_error_line(capsys.readouterr().err)
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_child_without_an_iterate_is_given_time_to_send_its_result(workdir, monkeypatch):
+    """A time limit inside a step that sees no stop request and has no IPOPT iterate yet (a
+    design search's last simulation, say): the child is not killed after the 1.5 s grace, and
+    what it sends is written."""
+
+    def slow_then_solved(problem, transcription, solver_options, **options):
+        ctrl_c()
+        time.sleep(3.0)  # longer than GRACE_S, shorter than WIND_UP_S
+        return run_strategy("simultaneous", problem, transcription, solver_options)
+
+    monkeypatch.setitem(STRATEGIES, "slow", slow_then_solved)
+    assert solve("--strategy", "slow") == 1
+    s = summary(workdir / "runs" / "cart_pole")
+    assert s["interrupted"] is True and s["status"] == "interrupted"
 
 
 def test_ctrl_c_after_the_last_iteration_keeps_the_converged_result(workdir, monkeypatch):
@@ -232,6 +252,8 @@ def test_sigterm_to_the_solving_process_alone_stops_it_with_its_point(workdir, m
 
 def test_sigterm_before_a_result_writes_nothing(workdir, monkeypatch, capsys):
     def sent_then_stuck(*args, **kw):
+        os.kill(os.getppid(), signal.SIGTERM)
+        time.sleep(0.5)
         os.kill(os.getppid(), signal.SIGTERM)
         stuck()
 

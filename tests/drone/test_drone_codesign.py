@@ -79,6 +79,31 @@ def test_sequential_and_codesign_by_shooting_on_the_first_leg():
     assert co.objective <= seq.objective + 1e-6 < j0
 
 
+def test_a_stop_request_ends_the_search_with_the_best_design_evaluated():
+    """Ctrl-C or a time limit during the design search (minutes of simulations, no IPOPT
+    iteration to stop at): it ends before the next simulation, with the best design so far."""
+    from codesign_ocp.stopping import STOP, time_limit
+
+    cfg = DroneProblemConfig(flight=LEG, N=50)
+    obj = ShootingObjective(cfg)
+    evaluate = obj.evaluate
+
+    def stop_after_three(d):
+        out = evaluate(d)
+        if obj.evaluations == 3:
+            STOP.request("time limit (60 s) reached")
+        return out
+
+    obj.evaluate = stop_after_three
+    with time_limit(None):
+        res = single_shooting(cfg, objective=obj)
+    assert obj.evaluations == 3 and not res.success
+    assert res.stages[0]["status"].startswith("time limit (60 s) reached (stopped")
+    within = [J for _, J, ok in obj.history if ok]  # within the limits, if any
+    best = min(within or [J for _, J, _ in obj.history])
+    assert res.objective == best and res.stages[0]["objective"] == best
+
+
 @pytest.mark.slow
 def test_short_codesign_converges_and_validates(tmp_path):
     out = tmp_path / "run"

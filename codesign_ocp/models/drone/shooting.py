@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
 
+from ...stopping import STOP
 from . import station, tether
 from .config import DroneProblemConfig, rest_state
 from .simulation import simulate
@@ -200,6 +201,10 @@ class ShootingObjective:
         return J, g
 
 
+class _SearchStopped(Exception):
+    """A stop request (Ctrl-C, a time limit) seen between two simulations of the search."""
+
+
 def single_shooting(
     cfg: DroneProblemConfig | None = None,
     sharpness: float | None = None,
@@ -232,6 +237,12 @@ def single_shooting(
     dsym = ca.SX.sym("d", len(names))
     g = -ca.vertcat(*[station.design_constraints(dsym[j : j + 6]) for j in range(0, len(names), 6)])
     gf = ca.Function("g", [dsym], [g, ca.jacobian(g, dsym)])
+
+    def evaluate(z):  # a stop request (Ctrl-C, time limit) ends the search between simulations
+        if STOP.check() is not None:
+            raise _SearchStopped
+        return obj.evaluate(full(z))
+
     cons = [
         {
             "type": "ineq",
@@ -240,13 +251,13 @@ def single_shooting(
         },
         {
             "type": "ineq",
-            "fun": lambda z: obj.evaluate(full(z))[2],
-            "jac": lambda z: obj.evaluate(full(z))[3][:, idx] * span[None, idx],
+            "fun": lambda z: evaluate(z)[2],
+            "jac": lambda z: evaluate(z)[3][:, idx] * span[None, idx],
         },
     ]
 
     def f(z):
-        J, gr = obj(full(z))
+        J, gr = evaluate(z)[:2]
         return J, gr[idx] * span[idx]
 
     def feasible(d: np.ndarray, tol: float = 1e-6) -> bool:
@@ -254,18 +265,28 @@ def single_shooting(
         return bool(inside and np.all(np.array(gf(d)[0]).ravel() >= -tol))
 
     z0 = (d_start[idx] - lo[idx]) / span[idx]
-    res = minimize(
-        f, z0, jac=True, method="SLSQP", bounds=[(0, 1)] * len(idx), constraints=cons,
-        options={"maxiter": maxiter, "ftol": ftol or cfg.search_ftol},
-    )  # fmt: skip
-    d, J, status = full(res.x), float(res.fun), str(res.message)
-    d = np.concatenate([station.project_design(d[j : j + 6]) for j in range(0, len(d), 6)])
-    success = bool(res.success)
-    if not feasible(d):  # SLSQP may end outside its constraints: the best point that is not
+    try:
+        res = minimize(
+            f, z0, jac=True, method="SLSQP", bounds=[(0, 1)] * len(idx), constraints=cons,
+            options={"maxiter": maxiter, "ftol": ftol or cfg.search_ftol},
+        )  # fmt: skip
+        d, J, status, nit = full(res.x), float(res.fun), str(res.message), int(res.nit)
+        d = np.concatenate([station.project_design(d[j : j + 6]) for j in range(0, len(d), 6)])
+        success, stopped = bool(res.success), False
+    except _SearchStopped:
+        d, J, status, nit, success, stopped = d_start, np.nan, str(STOP.check()), -1, False, True
+    if stopped or not feasible(d):  # SLSQP may end outside its constraints: the best point
         seen = [(Jh, dh, ok) for dh, Jh, ok in obj.history[n0:] if feasible(dh)]
         kept = [e for e in seen if e[2]] or seen  # within the limits too, if any
-        J, d = min(kept, key=lambda e: e[0])[:2] if kept else (obj(d_start)[0], d_start)
-        status += " (its last point outside the design constraints: the best design evaluated)"
+        if kept:
+            J, d = min(kept, key=lambda e: e[0])[:2]
+        elif not stopped:
+            J, d = obj(d_start)[0], d_start
+        status += (
+            " (stopped: the best design evaluated)"
+            if stopped
+            else " (its last point outside the design constraints: the best design evaluated)"
+        )
         success = False
     return StagedResult(
         dict(zip(names, map(float, d))),
@@ -276,8 +297,8 @@ def single_shooting(
                 "stage": "SLSQP over " + ", ".join(free),
                 "status": status,
                 "success": success,
-                "objective": J,
-                "iterations": int(res.nit),
+                "objective": float(J) if np.isfinite(J) else None,
+                "iterations": nit,
                 "simulations": obj.evaluations - n0,
                 "failed_simulations": obj.failures - f0,
             }
