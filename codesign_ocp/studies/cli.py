@@ -17,6 +17,8 @@ from .engine import Engine
 from .runner import Outcome, Study
 
 EXIT_OK, EXIT_FAILED = 0, 1
+#: the shell's code for a process ended by SIGTERM (as `codesign solve`)
+EXIT_TERMINATED = 143
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -131,7 +133,7 @@ def _run(
         where = "local cluster" if info["scheduler"] == "local" else info["scheduler"]
         head = f"{study.kind}: {len(outcome.rows)} of {outcome.total} points"
         if outcome.interrupted:
-            head += " (interrupted)"
+            head += " (terminated by SIGTERM)" if outcome.terminated else " (interrupted)"
         print(
             f"{head}: {outcome.solved} solved, {outcome.skipped} already done, "
             f"{outcome.failed} not successful, in {outcome.time_s:.1f} s on "
@@ -142,6 +144,8 @@ def _run(
 
 
 def _code(outcome: Outcome) -> int:
+    if outcome.terminated:
+        return EXIT_TERMINATED
     return EXIT_FAILED if outcome.interrupted or outcome.failed else EXIT_OK
 
 

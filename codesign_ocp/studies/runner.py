@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..errors import Terminated
 from ..report.progress import StudyProgress
 from .engine import Engine, Failure, Task
 from .folder import StudyFolder
@@ -51,6 +52,8 @@ class Outcome:
     solved: int = 0
     skipped: int = 0
     interrupted: bool = False
+    #: stopped by SIGTERM (interrupted too)
+    terminated: bool = False
     time_s: float = 0.0
     #: what each point solved now passes on to a point warm-started from it
     carries: dict[int, Any] = field(default_factory=dict)
@@ -158,8 +161,9 @@ def run_study(
         progress.message(f"{study.kind}: {out.skipped} points already done, {len(tasks)} to solve")
     try:
         engine.run(solve_point, tasks, on_result, on_failure)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Terminated) as stop:  # the table keeps the points done
         out.interrupted = True
+        out.terminated = isinstance(stop, Terminated)
     finally:
         if progress is not None:
             progress.close()

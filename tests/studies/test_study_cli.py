@@ -138,7 +138,14 @@ def csv_rows(path: Path) -> list[dict[str, str]]:
         return []
 
 
-def test_ctrl_c_leaves_a_consistent_partial_table(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    "sig,code,said",
+    [(signal.SIGINT, 1, "(interrupted)"), (signal.SIGTERM, 143, "(terminated by SIGTERM)")],
+)
+def test_ctrl_c_or_sigterm_leaves_a_consistent_partial_table(
+    tmp_path: Path, sig: int, code: int, said: str
+) -> None:
+    """Ctrl-C from a terminal, or SIGTERM to the process group as a job scheduler sends it."""
     out = tmp_path / "study"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     cmd = [sys.executable, "-m", "codesign_ocp.cli", "sweep", SHORT, "--workers", "2"]
@@ -155,13 +162,13 @@ def test_ctrl_c_leaves_a_consistent_partial_table(tmp_path: Path) -> None:
     )
     try:
         wait_for(lambda: len(csv_rows(out / "sweep.csv")) >= 1, "the first point")
-        os.killpg(proc.pid, signal.SIGINT)  # as a terminal does: to the workers too
+        os.killpg(proc.pid, sig)  # as a terminal does: to the workers too
         stdout, stderr = proc.communicate(timeout=PATIENCE_S)
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 1, stderr
-    assert "(interrupted)" in stdout
+    assert proc.returncode == code, stderr
+    assert said in stdout and "nothing written" not in stderr
     assert "Traceback" not in stderr  # the workers leave Ctrl-C to the client
     rows = csv_rows(out / "sweep.csv")
     data = json.loads((out / "sweep.json").read_text())
