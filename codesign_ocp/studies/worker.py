@@ -131,6 +131,8 @@ def solve_point(task: dict[str, Any], previous: dict[str, Any] | None = None) ->
     """
     from threadpoolctl import threadpool_limits
 
+    from ..solver import SolveInterrupted
+
     t0 = time.perf_counter()
     cache = CACHE if task.get("reuse", True) else SetupCache()  # False: a fresh build (baseline)
     if not task.get("reuse", True):
@@ -141,6 +143,8 @@ def solve_point(task: dict[str, Any], previous: dict[str, Any] | None = None) ->
             out = _solve(task, previous)
     except (InputError, ProblemError) as e:
         out = _failed(task, BAD_INPUT, str(e))
+    except SolveInterrupted as e:  # a front point past solver.time_limit_s: its row says so
+        out = _failed(task, e.reason, str(e))
     except Exception as e:  # a bug in a point: its row says so, the study goes on
         out = _failed(task, ERROR, f"{type(e).__name__}: {e}", traceback.format_exc())
     out["row"].update(
@@ -166,6 +170,7 @@ def _solve(task: dict[str, Any], previous: dict[str, Any] | None) -> dict[str, A
     from ..io.loader import load_problem
     from ..report import run_folder as rf
     from ..report.progress import capture_ipopt, iterates_from_stats
+    from ..stopping import time_limit
     from ..strategies import STRATEGIES, run_strategy
 
     t0 = time.perf_counter()
@@ -186,15 +191,21 @@ def _solve(task: dict[str, Any], previous: dict[str, Any] | None) -> dict[str, A
             if task.get("front") is not None:
                 from .pareto import solve_front_point
 
-                result, carry, warm_from, front_row = solve_front_point(
-                    spec, _solver_options(spec), task["front"], carry_in
-                )
+                with time_limit(spec.time_limit_s):
+                    result, carry, warm_from, front_row = solve_front_point(
+                        spec, _solver_options(spec), task["front"], carry_in
+                    )
             else:
                 if task.get("warm") and carry_in.get("guess") is not None:
                     options["guess"] = carry_in["guess"]
                     warm_from = carry_in.get("index")
                 result = run_strategy(
-                    strategy, spec.problem, spec.transcription, _solver_options(spec), **options
+                    strategy,
+                    spec.problem,
+                    spec.transcription,
+                    _solver_options(spec),
+                    spec.time_limit_s,  # solver.time_limit_s: per point, as for one solve
+                    **options,
                 )
                 carry = (
                     {"guess": plain_guess(result.solution), "index": task["index"]}

@@ -110,6 +110,19 @@ def test_a_point_that_does_not_converge_is_a_row(engine, tmp_path: Path) -> None
     assert (tmp_path / "s" / "points" / "0000" / "summary.json").is_file()
 
 
+def test_the_file_s_time_limit_bounds_each_point(engine, tmp_path: Path) -> None:
+    """solver.time_limit_s holds for every point as for one solve (it was ignored: a point
+    that does not converge ran to IPOPT's max_iter); the point reached is the row."""
+    endless = [f"solver.ipopt.{o}" for o in ("tol=1e-30", "acceptable_tol=1e-30")]
+    endless += [f"solver.ipopt.{o}" for o in ("acceptable_iter=1000000", "tiny_step_tol=0")]
+    endless += ["solver.ipopt.max_iter=2000", "solver.time_limit_s=1"]  # 2000: > 4 s
+    out = run_sweep(engine, tmp_path / "s", ["parameters.c=1,3"], sets=endless)
+    for r in out.ordered():
+        assert r["status"] == "time limit (1 s) reached" and not r["success"]
+        assert r["iterations"] > 0
+    assert out.failed == 2
+
+
 def test_grid_of_two_keys_and_structural_changes(engine, tmp_path: Path) -> None:
     """N changes the NLP's structure (one build per N and worker), c does not."""
     out = run_sweep(engine, tmp_path / "s", ["scenarios.0.N=20,40", "parameters.c=2,3"])
