@@ -1,24 +1,32 @@
-"""The cart-pole swing-up solved by this toolkit and by peers, side by side in one run.
+"""The same problems solved by this toolkit and by peers (rockit, dymos), side by side in one run.
 
-Problem: Kelly (2017) swing-up (examples.cart_pole): T = 2 s, move 1 m, |F| <= 20 N, |q1| <= 2 m,
-J = int F^2 dt; continuous optimum J* = 58.8076674582 (Legendre-3, N = 200 and 400 agree to
-3e-10). Same IPOPT (tol 1e-8, MUMPS, print level 0), same scheme where both have it: Radau
-collocation of degree 3 on N intervals.
+Cart-pole: Kelly (2017) swing-up (examples.cart_pole): T = 2 s, move 1 m, |F| <= 20 N,
+|q1| <= 2 m, J = int F^2 dt; continuous optimum J* = 58.8076674582 (Legendre-3, N = 200 and 400
+agree to 3e-10). Same IPOPT (tol 1e-8, MUMPS, print level 0), same scheme where both have it:
+Radau collocation of degree 3 on N intervals.
 
 - toolkit, held force (`parameterization: constant`, what rockit's controls are): the
   like-for-like comparison with rockit;
 - toolkit, node controls (its default) and Legendre-3 nodes: its best settings, for the
-  work-precision view (time to reach a given objective error);
+  work-precision view (time to reach a given objective error) and the comparison with dymos;
 - rockit (`pip install -e '.[peers]'`): DirectCollocation(degree=3, scheme="radau"), controls
   held per interval, Opti/MX as rockit builds it;
-- dymos: needs pyOptSparse for IPOPT (no wheel on PyPI, and cyipopt needs an IPOPT to build
-  against), so it is reported as skipped with that reason when pyoptsparse is absent.
+- dymos (`pip install -e '.[peers]'`): Radau of order 3, controls at the nodes, IPOPT through
+  cyipopt by the OpenMDAO driver of benchmarks/om_ipopt.py (pyOptSparse is not on PyPI; see
+  the notes in the generated Markdown for why the comparison is fair and where it is not).
+
+Suspension: the simultaneous co-design of problems/suspension/thesis.yaml (two roads sharing
+the plant, u held over 10 samples), by the toolkit (Radau-3, and the file's own trapezoidal
+rule) and written in rockit (Radau-3: rockit has no trapezoidal collocation).
 
 Build = problem construction + transcription + IPOPT set-up; solve = the IPOPT call (rockit's: a
-second solve from the same start, its transcription and solver kept);
-total = build + solve. Writes benchmarks/results/peers.json and peers.md.
+second solve from the same start, its transcription and solver kept); total = build + solve.
+Writes benchmarks/results/peers.json and peers.md. Peers that are not installed are skipped
+with the reason.
 
     python benchmarks/peers.py [--sizes 100 400 1600] [--precision-sizes 25 50 100 200 400]
+                               [--dymos-precision-sizes 25 50] [--suspension-set KEY=VALUE]
+                               [--no-suspension]
 """
 
 from __future__ import annotations
@@ -97,7 +105,170 @@ def rockit_run(N: int) -> dict:
     )
 
 
-def row(label, N, build, solve, J, status, iterations) -> dict:
+def dymos_run(N: int, scheme: str = "radau") -> dict:
+    """dymos (OpenMDAO) with its own cart-pole ODE (dymos.examples.cart_pole, analytic partials,
+    the same equations), Radau (or Gauss-Lobatto) of order 3 on N segments, compressed, controls
+    at every node; IPOPT through cyipopt (benchmarks/om_ipopt.py) with the same options plus its
+    quasi-Newton Hessian (OpenMDAO has no second derivatives). The cost F^2 is a state's final
+    value (dymos has no Lagrange term). Build = setup, final_setup and the total colouring."""
+    import dymos as dm
+    import openmdao.api as om
+    from dymos.examples.cart_pole.cartpole_dynamics import CartPoleDynamics
+    from om_ipopt import CyIpoptDriver
+
+    t = time.perf_counter()
+    p = om.Problem(reports=False)
+    tx = (dm.Radau if scheme == "radau" else dm.GaussLobatto)(num_segments=N, order=3)
+    phase = dm.Phase(transcription=tx, ode_class=CartPoleDynamics)
+    traj = p.model.add_subsystem("traj", dm.Trajectory())
+    traj.add_phase("phase", phase)
+    phase.set_time_options(fix_initial=True, fix_duration=True, duration_val=2.0, units="s")
+    for name, rate, units, lim in (
+        ("x", "x_dot", "m", 2.0),
+        ("x_dot", "x_dotdot", "m/s", None),
+        ("theta", "theta_dot", "rad", None),
+        ("theta_dot", "theta_dotdot", "rad/s", None),
+    ):
+        kw = {"lower": -lim, "upper": lim} if lim else {}
+        phase.add_state(
+            name, fix_initial=True, fix_final=True, rate_source=rate, units=units, shape=(1,), **kw
+        )
+    phase.add_state("energy", fix_initial=True, rate_source="e_dot", units="N**2*s", shape=(1,))
+    # the dymos example's control scaling (ref 0.01)
+    phase.add_control(
+        "f", lower=-20, upper=20, ref=0.01, units="N", shape=(1,), continuity=True,
+        rate_continuity=False,
+    )  # fmt: skip
+    for name, val in (("m_cart", 1.0), ("m_pole", 0.3), ("l_pole", 0.5)):
+        phase.add_parameter(name, val=val, opt=False, static_target=True)
+    phase.add_objective("energy", loc="final")
+    p.driver = CyIpoptDriver()
+    p.driver.opt_settings.update({**IPOPT, "print_level": 0, "sb": "yes"})
+    p.driver.declare_coloring(show_summary=False)
+    p.setup(check=False)
+    phase.set_time_val(initial=0.0, duration=2.0)
+    for name, v1 in (("x", 1.0), ("x_dot", 0.0), ("theta", math.pi), ("theta_dot", 0.0)):
+        phase.set_state_val(name, [0.0, v1])
+    phase.set_state_val("energy", [0.0, 0.0])
+    phase.set_control_val("f", [0.0, 0.0])
+    p.final_setup()
+    setup_s = time.perf_counter() - t
+    t = time.perf_counter()
+    p.run_driver()
+    run_s = time.perf_counter() - t
+    d = p.driver
+    J = float(p.get_val("traj.phase.timeseries.energy")[-1, 0])
+    info = d.ipopt_info
+    status = "Solve_Succeeded" if info.get("status") == 0 else str(info.get("status_msg"))
+    label = f"dymos {scheme}-3 node"
+    build = setup_s + d.time_coloring_s
+    return row(label, N, build, run_s - d.time_coloring_s, J, status, d.iterations)
+
+
+THESIS = Path(__file__).resolve().parents[1] / "problems" / "suspension" / "thesis.yaml"
+
+
+def suspension_spec(overrides: list[str], scheme: str, degree: int):
+    """thesis.yaml loaded with `overrides`, on the transcription `scheme`-`degree`."""
+    from codesign_ocp.io.loader import load_problem
+
+    spec = load_problem(THESIS, [*overrides, f"transcription.scheme={scheme}"])
+    return spec, {**spec.transcription, "scheme": scheme, "degree": degree}
+
+
+def suspension_toolkit(overrides: list[str], scheme: str = "radau", degree: int = 3) -> dict:
+    """The file's simultaneous co-design (both roads sharing the plant, u held over `hold`
+    samples) with the file's IPOPT options, on `scheme`-`degree`."""
+    t = time.perf_counter()
+    spec, tr = suspension_spec(overrides, scheme, degree)
+    opts = dict(spec.solver_options)
+    expand = bool(opts.pop("expand", False))
+    solver = Solver(TranscribedNLP(spec.problem, **tr), opts, expand=expand)
+    solver.function()
+    build = time.perf_counter() - t
+    sol = solver.solve()
+    label = f"toolkit {scheme}-{degree}" if scheme != "trapezoidal" else "toolkit trapezoidal"
+    out = row(label, sol.nlp.layouts[0].scenario.N, build, sol.time_solve_s, sol.objective,
+              sol.status, sol.iterations, J_ref=None)  # fmt: skip
+    out["design"] = {k: float(v) for k, v in sol.design.items()}
+    return out
+
+
+def suspension_rockit(overrides: list[str], degree: int = 3) -> dict:
+    """The same co-design written in rockit: one stage holding both roads' quarter cars (the
+    roads share tf and the grid), the seven plant variables as stage variables shared by both,
+    u per road held over `hold` samples (DirectCollocation with N / hold control intervals of
+    M = hold collocation intervals each, Radau-`degree`), the road velocities as CasADi
+    interpolants through the exact values at every grid and collocation time, the plant
+    constraints once, the state constraints at every integrator grid point (as the toolkit's at
+    every grid point), the same initial guess and scaling as the toolkit's. The physics
+    (dynamics, cost, constraint formulas) is the toolkit's model module, so both solve the same
+    problem and only the transcription and NLP construction differ."""
+    import rockit
+
+    from codesign_ocp.models import suspension as q
+    from codesign_ocp.models.suspension_problem import (
+        DAMPER_LIMITS,
+        STATE_SCALES,
+        XI3_LIMITS,
+        config_from_file,
+    )
+
+    t = time.perf_counter()
+    spec, _ = suspension_spec(overrides, "radau", degree)
+    cfg, pb = config_from_file(spec.config), spec.problem
+    c = cfg.constants
+    N = int(round(cfg.tf * cfg.rate_hz))
+    ocp = rockit.Ocp(T=cfg.tf)
+    dv = [pb.variables[n] for n in q.PLANT_NAMES]
+    xp = ocp.variable(7, scale=ca.DM([v.scale for v in dv]))
+    ocp.subject_to(ca.DM([v.lb for v in dv]) <= (xp <= ca.DM([v.ub for v in dv])))
+    ocp.set_initial(xp, ca.DM([v.init for v in dv]))
+    d = q.derived(xp, c)
+    ks, cs = d["ks"], d["cs"]
+    bounds = dict(q.state_constraint_bounds(xp, c))
+    bounds["damper_velocity"] = c.vmax
+    # the collocation times of every interval: the interpolants are exact there
+    h = cfg.tf / N
+    taus = np.r_[0.0, ca.collocation_points(degree, "radau")]
+    times = np.unique(np.round((np.arange(N)[:, None] + taus[None, :]).ravel() * h, 12))
+    times = np.r_[times[times < cfg.tf], cfg.tf]
+    J = 0
+    for road in cfg.roads:
+        xi = ocp.state(4, scale=ca.DM(STATE_SCALES))
+        u = ocp.control(1, scale=pb.variables["u"].scale)
+        ocp.subject_to(-cfg.u_max <= (u <= cfg.u_max))
+        ocp.set_initial(u, 0.0)
+        vals = np.asarray(road.velocity()(times), float)
+        z0dot = ca.interpolant(f"z0dot_{road.name}", "linear", [times], vals)(ocp.t)
+        ocp.set_der(xi, q.dynamics(xi, u, z0dot, ks, cs, c))
+        ocp.subject_to(ocp.at_t0(xi) == 0)
+        ocp.set_initial(xi, ca.DM.zeros(4))
+        J += road.weight * ocp.integral(q.integrand(xi, u, z0dot, ks, cs, c))
+        for n in XI3_LIMITS[road.kind]:
+            ocp.subject_to((xi[2] - bounds[n]) / 0.05 <= 0, grid="integrator")
+        for n in DAMPER_LIMITS:
+            ocp.subject_to(-1 <= ((xi[3] - xi[1]) / bounds[n] <= 1), grid="integrator")
+    for g in q.plant_constraints(xp, c).values():
+        ocp.subject_to(ocp.at_t0(g) <= 0)
+    ocp.add_objective(J)
+    opts = {k: v for k, v in spec.solver_options.items() if k != "expand"}
+    ocp.solver("ipopt", {**{f"ipopt.{k}": v for k, v in opts.items()}, "ipopt.print_level": 0,
+                         "ipopt.sb": "yes", "print_time": False, "expand": True})  # fmt: skip
+    ocp.method(rockit.DirectCollocation(N=N // cfg.hold, M=cfg.hold, degree=degree, scheme="radau"))
+    sol = ocp.solve()
+    total = time.perf_counter() - t
+    t = time.perf_counter()
+    ocp.solve()  # the solve alone: rockit keeps its transcription and solver
+    ipopt_s = time.perf_counter() - t
+    st = sol.stats
+    out = row(f"rockit radau-{degree}", N, total - ipopt_s, ipopt_s, float(sol.value(J)),
+              st["return_status"], st["iter_count"], J_ref=None)  # fmt: skip
+    out["design"] = dict(zip(q.PLANT_NAMES, np.atleast_1d(sol.value(xp)).tolist()))
+    return out
+
+
+def row(label, N, build, solve, J, status, iterations, J_ref: float | None = J_STAR) -> dict:
     return {
         "tool": label,
         "N": N,
@@ -105,7 +276,7 @@ def row(label, N, build, solve, J, status, iterations) -> dict:
         "solve_s": solve,
         "total_s": build + solve,
         "objective": J,
-        "error": abs(J - J_STAR),
+        "error": abs(J - J_ref) if J_ref is not None else None,
         "status": status,
         "iterations": int(iterations),
     }
@@ -136,89 +307,242 @@ def work_precision(rows: list[dict], levels=(1e-2, 1e-4, 1e-6)) -> dict:
     return out
 
 
+def fmt_row(r: dict) -> str:
+    err = f"{r['error']:.2e}" if r["error"] is not None else "–"
+    return (
+        f"| {r['tool']} | {r['N']} | {r['build_s']:.3f} | {r['solve_s']:.3f} | {r['total_s']:.3f} "
+        f"| {r['objective']:.8f} | {err} | {r['iterations']} | {r['status']} |"
+    )
+
+
+TABLE_HEAD = [
+    "| tool | N | build [s] | solve [s] | total [s] | J | error | iterations | status |",
+    "|---|---|---|---|---|---|---|---|---|",
+]
+
+
 def markdown(res: dict) -> str:
+    load = ", ".join(f"{x:.2f}" for x in res["load_average"])
+    load0 = ", ".join(f"{x:.2f}" for x in res["load_average_start"])
     lines = [
-        "# Peers: cart-pole swing-up side by side",
+        "# Peers: the same problems side by side",
         "",
-        f"Generated by `benchmarks/peers.py` ({res['machine']}, load average "
-        f"{', '.join(f'{x:.2f}' for x in res['load_average'])} at the end). J* = {J_STAR}.",
+        f"Generated by `benchmarks/peers.py` ({res['machine']}, {res['cpus']} cores; load average "
+        f"{load0} at the start, {load} at the end: times on a shared machine are noisy). "
+        f"CasADi {res['casadi']}" + "".join(f", {k} {v}" for k, v in res["versions"].items()) + ".",
         "",
-        "| tool | N | build [s] | solve [s] | total [s] | J | error | iterations |",
-        "|---|---|---|---|---|---|---|---|",
+        "## Cart-pole swing-up (Kelly 2017)",
+        "",
+        f"J* = {J_STAR}; the same IPOPT options for every tool ({res['ipopt']}).",
+        "",
+        *TABLE_HEAD,
     ]
-    for r in res["rows"]:
-        lines.append(
-            f"| {r['tool']} | {r['N']} | {r['build_s']:.3f} | {r['solve_s']:.3f} | "
-            f"{r['total_s']:.3f} | {r['objective']:.8f} | {r['error']:.2e} | {r['iterations']} |"
-        )
-    lines += ["", "Ratio rockit / toolkit (total time, both Radau-3 with held force):", ""]
-    for n, v in res["ratios"].items():
-        lines.append(f"- N = {n}: {v:.1f}x")
+    lines += [fmt_row(r) for r in res["rows"]]
+    for key, text in (
+        ("ratios", "rockit / toolkit (total time, both Radau-3 with the force held per interval)"),
+        ("dymos_ratios", "dymos / toolkit (total time, both Radau-3 with node controls)"),
+    ):
+        if res.get(key):
+            lines += ["", f"Ratio {text}:", ""]
+            lines += [f"- N = {n}: {v:.1f}x" for n, v in res[key].items()]
     lines += ["", "Work-precision (fastest total time reaching each objective error):", ""]
     lines += ["| tool | " + " | ".join(f"error <= {k}" for k in res["levels"]) + " |"]
     lines += ["|---|" + "---|" * len(res["levels"])]
     for tool, d in res["work_precision"].items():
         cells = [f"{v['total_s']:.3f} s (N = {v['N']})" if v else "not reached" for v in d.values()]
         lines.append(f"| {tool} | " + " | ".join(cells) + " |")
+    t = res.get("dymos_target")
+    if t:
+        lines += [
+            "",
+            f"dymos's N = {t['dymos_N']} accuracy (error {t['dymos_error']:.2e}) in "
+            f"{t['dymos_total_s']:.3f} s; the toolkit's fastest run at least as accurate: "
+            f"{t['toolkit_tool']} N = {t['toolkit_N']} in {t['toolkit_total_s']:.3f} s "
+            f"(error {t['toolkit_error']:.2e}): **{t['speedup']:.1f}x faster**.",
+        ]
+    sus = res.get("suspension")
+    if sus:
+        lines += [
+            "",
+            "## Suspension co-design (problems/suspension/thesis.yaml)",
+            "",
+            "Both roads sharing the seven plant variables, u held over 10 samples, every plant "
+            "and state constraint; the file's IPOPT options. rockit: the same physics written as "
+            "one rockit stage (see `suspension_rockit`). Overrides: "
+            + (", ".join(sus["overrides"]) or "none")
+            + ".",
+            "",
+            *TABLE_HEAD,
+        ]
+        lines += [fmt_row(r) for r in sus["rows"]]
+        if sus.get("ratio") is not None:
+            lines += [
+                "",
+                f"Ratio rockit / toolkit (total time, both Radau-3): {sus['ratio']:.1f}x; "
+                f"objectives differ by {sus['objective_difference']:.2e} (relative).",
+            ]
+    lines += ["", "## Notes", ""] + [f"- {n}" for n in NOTES]
     lines += ["", "Skipped: " + ("; ".join(res["skipped"]) or "none"), ""]
     return "\n".join(lines)
+
+
+NOTES = (
+    "Build = problem construction, transcription and IPOPT set-up (dymos: OpenMDAO's setup, "
+    "final_setup and its total-derivative colouring); solve = the IPOPT call (rockit: a second "
+    "solve from the same start, its transcription kept); total = build + solve.",
+    "dymos drives IPOPT through pyOptSparse, which is not on PyPI; here it runs through "
+    "`benchmarks/om_ipopt.py`, an OpenMDAO driver over cyipopt (cyipopt-wheels: IPOPT 3.14 with "
+    "MUMPS) that gives IPOPT what pyOptSparseDriver gives it: the driver-scaled variables, the "
+    "total Jacobian with its colouring's sparsity, and no Hessian. OpenMDAO has no second "
+    "derivatives, so dymos's IPOPT runs with a quasi-Newton (L-BFGS) Hessian under any driver, "
+    "the toolkit and rockit with CasADi's exact Hessian: that difference belongs to dymos, not "
+    "to the driver. OpenMDAO's total Jacobian is a dense array (rows x columns of the NLP) "
+    "filled through the colouring, so its memory grows with N^2. ScipyOptimizeDriver (SLSQP, "
+    "trust-constr) was not used: dense, one constraint function per row, not what a dymos user "
+    "would run at these sizes.",
+    "dymos: its own cart-pole ODE (dymos.examples.cart_pole, the same equations), Radau of "
+    "order 3 (three LGR collocation nodes per segment, as the toolkit's Radau-3), compressed, "
+    "controls at every node with value continuity (no rate continuity), the F^2 cost as a state, "
+    "the example's control scaling (ref 0.01).",
+    "Where a peer wins: on this problem dymos's node controls and the toolkit's are equally "
+    "accurate per interval (the same error at the same N); the toolkit with the force held per "
+    "interval (rockit's only control kind) is far less accurate per interval, so node controls "
+    "are the toolkit's default for collocation.",
+)
+
+
+def dymos_target(rows: list[dict], n: int = 100) -> dict | None:
+    """The toolkit's fastest run reaching dymos's accuracy at N = n, against dymos's time."""
+    ref = [r for r in rows if r["tool"].startswith("dymos") and r["N"] == n]
+    if not ref or ref[0]["status"] != "Solve_Succeeded":
+        return None
+    d = ref[0]
+    ok = [
+        r
+        for r in rows
+        if r["tool"].startswith("toolkit")
+        and r["status"] == "Solve_Succeeded"
+        and r["error"] <= d["error"]
+    ]
+    if not ok:
+        return None
+    best = min(ok, key=lambda r: r["total_s"])
+    return {
+        "dymos_N": n,
+        "dymos_error": d["error"],
+        "dymos_total_s": d["total_s"],
+        "toolkit_tool": best["tool"],
+        "toolkit_N": best["N"],
+        "toolkit_error": best["error"],
+        "toolkit_total_s": best["total_s"],
+        "speedup": d["total_s"] / best["total_s"],
+    }
+
+
+def say(r: dict) -> None:
+    err = f"({r['error']:.1e})" if r["error"] is not None else ""
+    print(
+        f"{r['tool']:26s} N={r['N']:5d} build {r['build_s']:7.3f} s solve {r['solve_s']:7.3f}"
+        f" s total {r['total_s']:7.3f} s J={r['objective']:.8f} {err} {r['status']}",
+        flush=True,
+    )
+
+
+def versions() -> dict:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {}
+    for name in ("rockit-meco", "dymos", "openmdao", "cyipopt-wheels"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            pass
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[100, 400, 1600])
     ap.add_argument("--precision-sizes", type=int, nargs="+", default=[25, 50, 100, 200, 400])
+    ap.add_argument("--dymos-precision-sizes", type=int, nargs="+", default=[25, 50])
+    ap.add_argument(
+        "--suspension-set",
+        action="append",
+        default=[],
+        help="KEY=VALUE override of thesis.yaml for the suspension co-design (say "
+        "parameters.tf=0.1 for a quick run)",
+    )
+    ap.add_argument("--no-suspension", action="store_true")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "peers.json"))
     args = ap.parse_args()
+    load_start = os.getloadavg()
     rows, skipped = [], []
     no_rockit = available("rockit")
     if no_rockit:
         skipped.append(f"rockit ({no_rockit}; pip install -e '.[peers]')")
-    no_dymos = available("dymos") or available("pyoptsparse")
+    no_dymos = available("dymos") or available("cyipopt")
     if no_dymos:
-        skipped.append(
-            f"dymos ({no_dymos}: dymos drives IPOPT through pyOptSparse, which has no wheel "
-            "on PyPI and needs an IPOPT to build against)"
-        )
+        skipped.append(f"dymos ({no_dymos}; pip install -e '.[peers]')")
     for N in args.sizes:
         rows.append(toolkit(N, held=True))
+        say(rows[-1])
         if not no_rockit:
             rows.append(rockit_run(N))
+            say(rows[-1])
     for N in sorted(set(args.precision_sizes) | set(args.sizes)):
         rows.append(toolkit(N))
+        say(rows[-1])
         rows.append(toolkit(N, "legendre", 3))
-    for r in rows:
-        print(
-            f"{r['tool']:26s} N={r['N']:5d} build {r['build_s']:7.3f} s solve {r['solve_s']:7.3f}"
-            f" s total {r['total_s']:7.3f} s J={r['objective']:.8f} ({r['error']:.1e}) "
-            f"{r['status']}",
-            flush=True,
-        )
+        say(rows[-1])
+    if not no_dymos:
+        for N in sorted(set(args.dymos_precision_sizes) | set(args.sizes)):
+            rows.append(dymos_run(N))
+            say(rows[-1])
     by = {(r["tool"], r["N"]): r for r in rows}
-    ratios = {
-        str(N): by[("rockit radau-3 held", N)]["total_s"]
-        / by[("toolkit radau-3 held", N)]["total_s"]
-        for N in args.sizes
-        if ("rockit radau-3 held", N) in by
-    }
+
+    def ratio(peer: str, mine: str) -> dict:
+        return {
+            str(N): by[(peer, N)]["total_s"] / by[(mine, N)]["total_s"]
+            for N in args.sizes
+            if (peer, N) in by and (mine, N) in by
+        }
+
     levels = (1e-2, 1e-4, 1e-6)
     res = {
         "problem": "cart-pole swing-up (Kelly 2017)",
         "J_star": J_STAR,
         "ipopt": IPOPT,
         "machine": platform.processor() or platform.machine(),
+        "cpus": os.cpu_count(),
         "casadi": ca.__version__,
+        "versions": versions(),
         "rows": rows,
-        "ratios": ratios,
+        "ratios": ratio("rockit radau-3 held", "toolkit radau-3 held"),
+        "dymos_ratios": ratio("dymos radau-3 node", "toolkit radau-3 node"),
         "levels": [f"{x:g}" for x in levels],
         "work_precision": work_precision(rows, levels),
+        "dymos_target": dymos_target(rows),
         "skipped": skipped,
-        "load_average": os.getloadavg(),
+        "load_average_start": load_start,
     }
+    if not args.no_suspension:
+        sus = {"overrides": args.suspension_set, "rows": []}
+        for scheme, degree in (("radau", 3), ("trapezoidal", 1)):
+            sus["rows"].append(suspension_toolkit(args.suspension_set, scheme, degree))
+            say(sus["rows"][-1])
+        if not no_rockit:
+            sus["rows"].append(suspension_rockit(args.suspension_set))
+            say(sus["rows"][-1])
+            mine, peer = sus["rows"][0], sus["rows"][-1]
+            sus["ratio"] = peer["total_s"] / mine["total_s"]
+            sus["objective_difference"] = abs(peer["objective"] / mine["objective"] - 1)
+        res["suspension"] = sus
+    res["load_average"] = os.getloadavg()
     write_json(Path(args.out), res)
     write_text(Path(args.out).with_suffix(".md"), markdown(res))
-    for n, v in ratios.items():
-        print(f"rockit / toolkit at N = {n}: {v:.1f}x")
+    for key in ("ratios", "dymos_ratios"):
+        for n, v in res[key].items():
+            print(f"{key} at N = {n}: {v:.1f}x")
     print(f"wrote {args.out} and {Path(args.out).with_suffix('.md')}")
 
 

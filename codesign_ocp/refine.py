@@ -147,9 +147,14 @@ def refine(
     guess: Any = None,
     expand: bool = False,
     callback=None,
+    first: Solution | None = None,
+    parameters: dict | None = None,
 ) -> Refinement:
     """Solve `problem`, then re-solve on refined meshes until every interval's estimated
-    error is at most tol (see the module docstring). `callback(round)` after each round."""
+    error is at most tol (see the module docstring). `callback(round)` after each round.
+    `first`: a solution already solved on the problem's own mesh (another strategy's, say),
+    taken as round 0 instead of solving it again; `parameters`: the NLP parameter values of
+    every round's solve (a continuation's last sharpness, say)."""
     from .nlp import TranscribedNLP
     from .solver import Solver
 
@@ -163,9 +168,12 @@ def refine(
     rounds: list[RefineRound] = []
     sol, previous = None, guess
     for r in range(int(max_rounds) + 1):
-        nlp = TranscribedNLP(on_mesh(problem, meshes), **transcription)
-        solver = Solver(nlp, solver_options, expand=expand)
-        sol = solver.solve(guess=previous)
+        if r == 0 and first is not None:
+            sol, nlp = first, first.nlp
+        else:
+            nlp = TranscribedNLP(on_mesh(problem, meshes), **transcription)
+            solver = Solver(nlp, solver_options, expand=expand)
+            sol = solver.solve(guess=previous, parameters=parameters)
         t = time.perf_counter()
         errors = {n: interval_errors(sol, n) for n in meshes}
         t_est = time.perf_counter() - t
