@@ -4,7 +4,8 @@ dymos drives IPOPT through OpenMDAO's pyOptSparseDriver, and pyOptSparse is not 
 built from source against an IPOPT, or taken from conda-forge). This driver gives IPOPT the same
 problem that pyOptSparseDriver would: OpenMDAO's driver-scaled design variables, objective and
 constraints, the total Jacobian from OpenMDAO's total-derivative colouring (its sparsity is the
-Jacobian structure IPOPT sees, as pyOptSparse takes it from `coloring.get_subjac_sparsity()`),
+Jacobian structure IPOPT sees, as pyOptSparse takes it from `coloring.get_subjac_sparsity()`;
+dense without a colouring),
 and no Hessian — OpenMDAO has no second derivatives, so IPOPT runs with its limited-memory
 quasi-Newton Hessian, as pyOptSparse's IPOPT does for every OpenMDAO model. Linear constraints
 are passed as ordinary ones (pyOptSparse passes them once as constant; their Jacobian rows are
@@ -101,9 +102,9 @@ class CyIpoptDriver(Driver):
         t = time.perf_counter()
         prob.get_total_coloring(self._coloring_info, run_model=False)
         self.time_coloring_s = time.perf_counter() - t
+        # None where colouring was not asked for or gains too little (a small or dense
+        # problem): then the Jacobian is passed dense
         coloring = self._coloring_info.coloring
-        if coloring is None:
-            raise RuntimeError("CyIpoptDriver needs total coloring: driver.declare_coloring()")
 
         self._dv_names = list(self._designvars)
         self._con_names = list(self._cons)
@@ -134,13 +135,16 @@ class CyIpoptDriver(Driver):
 
         # the constraints' Jacobian structure from the colouring (rows of the totals: the
         # objective first, then the constraints in order)
-        sparsity = coloring.get_subjac_sparsity()
+        sparsity = coloring.get_subjac_sparsity() if coloring is not None else None
         rows, cols = [], []
         r0 = 0
         for n, m in zip(self._con_names, con_sizes):
             c0 = 0
             for d, s in zip(self._dv_names, sizes):
-                rr, cc, _ = sparsity[n][d]
+                if sparsity is not None:
+                    rr, cc, _ = sparsity[n][d]
+                else:
+                    rr, cc = (a.ravel() for a in np.indices((m, s)))
                 rows.append(np.asarray(rr) + r0)
                 cols.append(np.asarray(cc) + c0)
                 c0 += s

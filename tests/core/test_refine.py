@@ -125,3 +125,34 @@ def test_bad_settings_are_named():
     for kw, msg in [({"tol": 0.0}, "tol"), ({"max_rounds": 0}, "max_rounds")]:
         with pytest.raises(ProblemError, match=msg):
             refine(examples.lq_regulator(N=4), RADAU, {}, **kw)
+
+
+def stiffness_problem(tf: float = 100.0, N: int = 8) -> Problem:
+    """x' = -a x^3 + u with the NLP parameter a (default 1): boundary layers whose width
+    depends on a."""
+    p = Problem("layers_a")
+    x = p.state("x", init=1.0)
+    u = p.control("u")
+    a = p.parameter("a", 1.0)
+    p.set_dynamics(x, -a * x**3 + u)
+    p.lagrange("energy", x**2 + u**2)
+    p.scenario("s", tf=tf, N=N, initial={"x": 1.0}, final={"x": 1.5})
+    return p
+
+
+def test_refinement_from_a_solution_at_other_parameters():
+    """`first` is round 0 as given (no second solve of it); `parameters` hold in every round:
+    the same rounds as a refinement that solves round 0 itself at those parameters."""
+    params = {"a": 3.0}
+    first = Solver(TranscribedNLP(stiffness_problem(), "radau", 3)).solve(parameters=params)
+    ref = refine(stiffness_problem(), RADAU, {}, tol=1e-6, max_rounds=8, first=first,
+                 parameters=params)  # fmt: skip
+    assert ref.rounds[0].objective == first.objective
+    assert ref.rounds[0].iterations == first.iterations
+    assert ref.converged and len(ref.rounds) > 1
+    again = refine(stiffness_problem(), RADAU, {}, tol=1e-6, max_rounds=8, parameters=params)
+    assert [r.intervals for r in again.rounds] == [r.intervals for r in ref.rounds]
+    assert ref.solution.objective == pytest.approx(again.solution.objective, rel=1e-8)
+    assert ref.solution.parameters("s")["a"] == 3.0
+    default = refine(stiffness_problem(), RADAU, {}, tol=1e-6, max_rounds=8)
+    assert abs(default.solution.objective / ref.solution.objective - 1) > 1e-3
