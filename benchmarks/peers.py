@@ -25,7 +25,7 @@ Writes benchmarks/results/peers.json and peers.md. Peers that are not installed 
 with the reason.
 
     python benchmarks/peers.py [--sizes 100 400 1600] [--precision-sizes 25 50 100 200 400]
-                               [--dymos-precision-sizes 25 50] [--suspension-set KEY=VALUE]
+                               [--dymos-sizes 25 50 100 400] [--suspension-set KEY=VALUE]
                                [--no-suspension]
 """
 
@@ -194,7 +194,7 @@ def suspension_toolkit(overrides: list[str], scheme: str = "radau", degree: int 
     return out
 
 
-def suspension_rockit(overrides: list[str], degree: int = 3) -> dict:
+def suspension_rockit(overrides: list[str], degree: int = 3, print_level: int = 0) -> dict:
     """The same co-design written in rockit: one stage holding both roads' quarter cars (the
     roads share tf and the grid), the seven plant variables as stage variables shared by both,
     u per road held over `hold` samples (DirectCollocation with N / hold control intervals of
@@ -223,7 +223,7 @@ def suspension_rockit(overrides: list[str], degree: int = 3) -> dict:
     dv = [pb.variables[n] for n in q.PLANT_NAMES]
     xp = ocp.variable(7, scale=ca.DM([v.scale for v in dv]))
     ocp.subject_to(ca.DM([v.lb for v in dv]) <= (xp <= ca.DM([v.ub for v in dv])))
-    ocp.set_initial(xp, ca.DM([v.init for v in dv]))
+    ocp.set_initial(xp, ca.DM([v.init for v in dv]))  # the toolkit's guess: mid-range
     d = q.derived(xp, c)
     ks, cs = d["ks"], d["cs"]
     bounds = dict(q.state_constraint_bounds(xp, c))
@@ -241,7 +241,9 @@ def suspension_rockit(overrides: list[str], degree: int = 3) -> dict:
         ocp.set_initial(u, 0.0)
         vals = np.asarray(road.velocity()(times), float)
         z0dot = ca.interpolant(f"z0dot_{road.name}", "linear", [times], vals)(ocp.t)
-        ocp.set_der(xi, q.dynamics(xi, u, z0dot, ks, cs, c))
+        # rockit's collocation equations are rates (x' - f = 0, divided by the state's scale);
+        # the toolkit's defects are increments over h: the extra scale 1 / h makes them equal
+        ocp.set_der(xi, q.dynamics(xi, u, z0dot, ks, cs, c), scale=1.0 / h)
         ocp.subject_to(ocp.at_t0(xi) == 0)
         ocp.set_initial(xi, ca.DM.zeros(4))
         J += road.weight * ocp.integral(q.integrand(xi, u, z0dot, ks, cs, c))
@@ -253,15 +255,15 @@ def suspension_rockit(overrides: list[str], degree: int = 3) -> dict:
         ocp.subject_to(ocp.at_t0(g) <= 0)
     ocp.add_objective(J)
     opts = {k: v for k, v in spec.solver_options.items() if k != "expand"}
-    ocp.solver("ipopt", {**{f"ipopt.{k}": v for k, v in opts.items()}, "ipopt.print_level": 0,
-                         "ipopt.sb": "yes", "print_time": False, "expand": True})  # fmt: skip
+    ipopt = {f"ipopt.{k}": v for k, v in opts.items()}
+    ipopt.update({"ipopt.print_level": print_level, "ipopt.sb": "yes"})
+    ocp.solver("ipopt", {**ipopt, "print_time": print_level > 0, "record_time": True,
+                         "expand": True})  # fmt: skip
     ocp.method(rockit.DirectCollocation(N=N // cfg.hold, M=cfg.hold, degree=degree, scheme="radau"))
     sol = ocp.solve()
     total = time.perf_counter() - t
-    t = time.perf_counter()
-    ocp.solve()  # the solve alone: rockit keeps its transcription and solver
-    ipopt_s = time.perf_counter() - t
     st = sol.stats
+    ipopt_s = float(st["t_wall_total"])  # IPOPT's own time (record_time): one solve only
     out = row(f"rockit radau-{degree}", N, total - ipopt_s, ipopt_s, float(sol.value(J)),
               st["return_status"], st["iter_count"], J_ref=None)  # fmt: skip
     out["design"] = dict(zip(q.PLANT_NAMES, np.atleast_1d(sol.value(xp)).tolist()))
@@ -311,13 +313,13 @@ def fmt_row(r: dict) -> str:
     err = f"{r['error']:.2e}" if r["error"] is not None else "–"
     return (
         f"| {r['tool']} | {r['N']} | {r['build_s']:.3f} | {r['solve_s']:.3f} | {r['total_s']:.3f} "
-        f"| {r['objective']:.8f} | {err} | {r['iterations']} | {r['status']} |"
+        f"| {r['cpu_s']:.3f} | {r['objective']:.8f} | {err} | {r['iterations']} | {r['status']} |"
     )
 
 
 TABLE_HEAD = [
-    "| tool | N | build [s] | solve [s] | total [s] | J | error | iterations | status |",
-    "|---|---|---|---|---|---|---|---|---|",
+    "| tool | N | build [s] | solve [s] | total [s] | CPU [s] | J | error | iterations | status |",
+    "|---|---|---|---|---|---|---|---|---|---|",
 ]
 
 
@@ -339,12 +341,15 @@ def markdown(res: dict) -> str:
     ]
     lines += [fmt_row(r) for r in res["rows"]]
     for key, text in (
-        ("ratios", "rockit / toolkit (total time, both Radau-3 with the force held per interval)"),
-        ("dymos_ratios", "dymos / toolkit (total time, both Radau-3 with node controls)"),
+        ("ratios", "rockit / toolkit (both Radau-3 with the force held per interval)"),
+        ("dymos_ratios", "dymos / toolkit (both Radau-3 with node controls)"),
     ):
         if res.get(key):
-            lines += ["", f"Ratio {text}:", ""]
-            lines += [f"- N = {n}: {v:.1f}x" for n, v in res[key].items()]
+            cpu = res.get(key.replace("ratios", "cpu_ratios"), {})
+            lines += ["", f"Ratio {text}, total time (CPU time):", ""]
+            lines += [
+                f"- N = {n}: {v:.1f}x ({cpu.get(n, math.nan):.1f}x)" for n, v in res[key].items()
+            ]
     lines += ["", "Work-precision (fastest total time reaching each objective error):", ""]
     lines += ["| tool | " + " | ".join(f"error <= {k}" for k in res["levels"]) + " |"]
     lines += ["|---|" + "---|" * len(res["levels"])]
@@ -378,7 +383,8 @@ def markdown(res: dict) -> str:
         if sus.get("ratio") is not None:
             lines += [
                 "",
-                f"Ratio rockit / toolkit (total time, both Radau-3): {sus['ratio']:.1f}x; "
+                f"Ratio rockit / toolkit (total time, both Radau-3): {sus['ratio']:.1f}x "
+                f"(CPU time {sus['cpu_ratio']:.1f}x); "
                 f"objectives differ by {sus['objective_difference']:.2e} (relative).",
             ]
     lines += ["", "## Notes", ""] + [f"- {n}" for n in NOTES]
@@ -388,8 +394,21 @@ def markdown(res: dict) -> str:
 
 NOTES = (
     "Build = problem construction, transcription and IPOPT set-up (dymos: OpenMDAO's setup, "
-    "final_setup and its total-derivative colouring); solve = the IPOPT call (rockit: a second "
-    "solve from the same start, its transcription kept); total = build + solve.",
+    "final_setup and its total-derivative colouring); solve = the IPOPT call (rockit's cart-pole: "
+    "a second solve from the same start, its transcription kept; rockit's suspension: IPOPT's "
+    "own recorded wall time of its one solve); total = build + solve. CPU = this process's CPU "
+    "time over the whole row: every solver here runs on one thread, so on a quiet machine CPU "
+    "and total agree, and on a loaded one the CPU time is the steadier measure.",
+    "Suspension in rockit: both roads in one stage (they share tf and the grid), the plant as "
+    "stage variables, u per road held over 10 samples (DirectCollocation N = 100, M = 10), the "
+    "road velocities as CasADi linear interpolants exact at every collocation time, the state "
+    "constraints on the integrator grid (every grid point, as the toolkit's), the toolkit's "
+    "scaling (states, controls, plant by their scales; the collocation equations scaled by h "
+    "as the toolkit's defects) and guess. rockit gives IPOPT the bounds as general "
+    "constraints; IPOPT then takes hundreds of iterations where the toolkit's NLP (simple "
+    "bounds) takes tens, to the same optimum (CasADi's detect_simple_bounds did not converge "
+    "in 3000). rockit has no trapezoidal collocation, so the file's own scheme is shown for "
+    "the toolkit only.",
     "dymos drives IPOPT through pyOptSparse, which is not on PyPI; here it runs through "
     "`benchmarks/om_ipopt.py`, an OpenMDAO driver over cyipopt (cyipopt-wheels: IPOPT 3.14 with "
     "MUMPS) that gives IPOPT what pyOptSparseDriver gives it: the driver-scaled variables, the "
@@ -439,11 +458,22 @@ def dymos_target(rows: list[dict], n: int = 100) -> dict | None:
     }
 
 
+def timed(fn, *args, **kw) -> dict:
+    """fn's row with the CPU time of this process over the call (`cpu_s`): on a shared machine
+    the wall times stretch with the load, the CPU time much less (every solver here runs on
+    one thread)."""
+    c = time.process_time()
+    r = fn(*args, **kw)
+    r["cpu_s"] = time.process_time() - c
+    return r
+
+
 def say(r: dict) -> None:
     err = f"({r['error']:.1e})" if r["error"] is not None else ""
     print(
         f"{r['tool']:26s} N={r['N']:5d} build {r['build_s']:7.3f} s solve {r['solve_s']:7.3f}"
-        f" s total {r['total_s']:7.3f} s J={r['objective']:.8f} {err} {r['status']}",
+        f" s total {r['total_s']:7.3f} s (CPU {r['cpu_s']:7.3f} s) J={r['objective']:.8f} {err} "
+        f"{r['status']}",
         flush=True,
     )
 
@@ -464,7 +494,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[100, 400, 1600])
     ap.add_argument("--precision-sizes", type=int, nargs="+", default=[25, 50, 100, 200, 400])
-    ap.add_argument("--dymos-precision-sizes", type=int, nargs="+", default=[25, 50])
+    ap.add_argument(
+        "--dymos-sizes",
+        type=int,
+        nargs="+",
+        default=None,
+        help="dymos's N (default: --sizes and 25, 50; OpenMDAO's dense total Jacobian and "
+        "colouring make N = 1600 take hours and gigabytes)",
+    )
     ap.add_argument(
         "--suspension-set",
         action="append",
@@ -484,25 +521,25 @@ def main() -> None:
     if no_dymos:
         skipped.append(f"dymos ({no_dymos}; pip install -e '.[peers]')")
     for N in args.sizes:
-        rows.append(toolkit(N, held=True))
+        rows.append(timed(toolkit, N, held=True))
         say(rows[-1])
         if not no_rockit:
-            rows.append(rockit_run(N))
+            rows.append(timed(rockit_run, N))
             say(rows[-1])
     for N in sorted(set(args.precision_sizes) | set(args.sizes)):
-        rows.append(toolkit(N))
+        rows.append(timed(toolkit, N))
         say(rows[-1])
-        rows.append(toolkit(N, "legendre", 3))
+        rows.append(timed(toolkit, N, "legendre", 3))
         say(rows[-1])
     if not no_dymos:
-        for N in sorted(set(args.dymos_precision_sizes) | set(args.sizes)):
-            rows.append(dymos_run(N))
+        for N in sorted(set(args.dymos_sizes or [25, 50, *args.sizes])):
+            rows.append(timed(dymos_run, N))
             say(rows[-1])
     by = {(r["tool"], r["N"]): r for r in rows}
 
-    def ratio(peer: str, mine: str) -> dict:
+    def ratio(peer: str, mine: str, key: str = "total_s") -> dict:
         return {
-            str(N): by[(peer, N)]["total_s"] / by[(mine, N)]["total_s"]
+            str(N): by[(peer, N)][key] / by[(mine, N)][key]
             for N in args.sizes
             if (peer, N) in by and (mine, N) in by
         }
@@ -519,6 +556,8 @@ def main() -> None:
         "rows": rows,
         "ratios": ratio("rockit radau-3 held", "toolkit radau-3 held"),
         "dymos_ratios": ratio("dymos radau-3 node", "toolkit radau-3 node"),
+        "cpu_ratios": ratio("rockit radau-3 held", "toolkit radau-3 held", "cpu_s"),
+        "dymos_cpu_ratios": ratio("dymos radau-3 node", "toolkit radau-3 node", "cpu_s"),
         "levels": [f"{x:g}" for x in levels],
         "work_precision": work_precision(rows, levels),
         "dymos_target": dymos_target(rows),
@@ -528,13 +567,14 @@ def main() -> None:
     if not args.no_suspension:
         sus = {"overrides": args.suspension_set, "rows": []}
         for scheme, degree in (("radau", 3), ("trapezoidal", 1)):
-            sus["rows"].append(suspension_toolkit(args.suspension_set, scheme, degree))
+            sus["rows"].append(timed(suspension_toolkit, args.suspension_set, scheme, degree))
             say(sus["rows"][-1])
         if not no_rockit:
-            sus["rows"].append(suspension_rockit(args.suspension_set))
+            sus["rows"].append(timed(suspension_rockit, args.suspension_set))
             say(sus["rows"][-1])
             mine, peer = sus["rows"][0], sus["rows"][-1]
             sus["ratio"] = peer["total_s"] / mine["total_s"]
+            sus["cpu_ratio"] = peer["cpu_s"] / mine["cpu_s"]
             sus["objective_difference"] = abs(peer["objective"] / mine["objective"] - 1)
         res["suspension"] = sus
     res["load_average"] = os.getloadavg()
