@@ -3,7 +3,7 @@ transcription's error is largest (near the winch's threshold crossings) keep or 
 validated cost?
 
     python benchmarks/drone_refine.py [--file ground] [--tol 1e-3] [--max-rounds 2]
-                                      [--out benchmarks/results/drone_refine.json]
+                                      [--out benchmarks/results/drone_refine_FILE.json]
 
 1. the file's own co-design (its continuation strategy, as `codesign solve`): NLP size, time,
    NLP objective, the design validated on every flight (51-segment dynamic tether, exact
@@ -85,9 +85,12 @@ def main(argv=None) -> int:
     ap.add_argument("--tol", type=float, default=None, help="default: a tenth of the worst")
     ap.add_argument("--max-rounds", type=int, default=2)
     ap.add_argument("--max-split", type=int, default=4)
-    ap.add_argument("--out", default=str(ROOT / "benchmarks/results/drone_refine.json"))
+    ap.add_argument(
+        "--out", default=None, help="default: benchmarks/results/drone_refine_FILE.json"
+    )
     args = ap.parse_args(argv)
     path = ROOT / "problems" / "tethered_drone" / f"{args.file}.yaml"
+    args.out = args.out or str(ROOT / "benchmarks" / "results" / f"drone_refine_{args.file}.json")
     spec = load_problem(path, args.set)
     _, cfg, _ = parse_options(spec.config["model"]["options"])
     out: dict = {"file": str(path.relative_to(ROOT)), "overrides": args.set, "cpus": os.cpu_count()}
