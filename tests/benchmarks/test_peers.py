@@ -56,7 +56,7 @@ def test_rockit_suspension_is_the_toolkits_problem():
     pytest.importorskip("rockit")
     import peers
 
-    ov = ["parameters.tf=0.05"]
+    ov = ["parameters.tf=0.02"]
     mine, theirs = peers.suspension_toolkit(ov), peers.suspension_rockit(ov)
     assert mine["status"] == theirs["status"] == "Solve_Succeeded"
     assert theirs["objective"] == pytest.approx(mine["objective"], rel=1e-6)
