@@ -32,6 +32,7 @@ with the reason.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import platform
@@ -325,7 +326,7 @@ TABLE_HEAD = [
 
 def markdown(res: dict) -> str:
     load = ", ".join(f"{x:.2f}" for x in res["load_average"])
-    load0 = ", ".join(f"{x:.2f}" for x in res["load_average_start"])
+    load0 = ", ".join(f"{x:.2f}" for x in res.get("load_average_start", res["load_average"]))
     lines = [
         "# Peers: the same problems side by side",
         "",
@@ -333,13 +334,16 @@ def markdown(res: dict) -> str:
         f"{load0} at the start, {load} at the end: times on a shared machine are noisy). "
         f"CasADi {res['casadi']}" + "".join(f", {k} {v}" for k, v in res["versions"].items()) + ".",
         "",
-        "## Cart-pole swing-up (Kelly 2017)",
-        "",
-        f"J* = {J_STAR}; the same IPOPT options for every tool ({res['ipopt']}).",
-        "",
-        *TABLE_HEAD,
     ]
-    lines += [fmt_row(r) for r in res["rows"]]
+    if res.get("rows"):
+        lines += [
+            "## Cart-pole swing-up (Kelly 2017)",
+            "",
+            f"J* = {J_STAR}; the same IPOPT options for every tool ({res['ipopt']}).",
+            "",
+            *TABLE_HEAD,
+        ]
+        lines += [fmt_row(r) for r in res["rows"]]
     for key, text in (
         ("ratios", "rockit / toolkit (both Radau-3 with the force held per interval)"),
         ("dymos_ratios", "dymos / toolkit (both Radau-3 with node controls)"),
@@ -350,10 +354,11 @@ def markdown(res: dict) -> str:
             lines += [
                 f"- N = {n}: {v:.1f}x ({cpu.get(n, math.nan):.1f}x)" for n, v in res[key].items()
             ]
-    lines += ["", "Work-precision (fastest total time reaching each objective error):", ""]
-    lines += ["| tool | " + " | ".join(f"error <= {k}" for k in res["levels"]) + " |"]
-    lines += ["|---|" + "---|" * len(res["levels"])]
-    for tool, d in res["work_precision"].items():
+    if res.get("work_precision"):
+        lines += ["", "Work-precision (fastest total time reaching each objective error):", ""]
+        lines += ["| tool | " + " | ".join(f"error <= {k}" for k in res["levels"]) + " |"]
+        lines += ["|---|" + "---|" * len(res["levels"])]
+    for tool, d in res.get("work_precision", {}).items():
         cells = [f"{v['total_s']:.3f} s (N = {v['N']})" if v else "not reached" for v in d.values()]
         lines.append(f"| {tool} | " + " | ".join(cells) + " |")
     t = res.get("dymos_target")
@@ -375,7 +380,11 @@ def markdown(res: dict) -> str:
             "and state constraint; the file's IPOPT options. rockit: the same physics written as "
             "one rockit stage (see `suspension_rockit`). Overrides: "
             + (", ".join(sus["overrides"]) or "none")
-            + ".",
+            + ". Load average "
+            + ", ".join(f"{x:.2f}" for x in sus.get("load_average_start", []))
+            + " at its start, "
+            + ", ".join(f"{x:.2f}" for x in sus.get("load_average_end", []))
+            + " at its end.",
             "",
             *TABLE_HEAD,
         ]
@@ -388,7 +397,7 @@ def markdown(res: dict) -> str:
                 f"objectives differ by {sus['objective_difference']:.2e} (relative).",
             ]
     lines += ["", "## Notes", ""] + [f"- {n}" for n in NOTES]
-    lines += ["", "Skipped: " + ("; ".join(res["skipped"]) or "none"), ""]
+    lines += ["", "Skipped: " + ("; ".join(res.get("skipped", [])) or "none"), ""]
     return "\n".join(lines)
 
 
@@ -490,29 +499,8 @@ def versions() -> dict:
     return out
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[100, 400, 1600])
-    ap.add_argument("--precision-sizes", type=int, nargs="+", default=[25, 50, 100, 200, 400])
-    ap.add_argument(
-        "--dymos-sizes",
-        type=int,
-        nargs="+",
-        default=None,
-        help="dymos's N (default: --sizes and 25, 50; OpenMDAO's dense total Jacobian and "
-        "colouring make N = 1600 take hours and gigabytes)",
-    )
-    ap.add_argument(
-        "--suspension-set",
-        action="append",
-        default=[],
-        help="KEY=VALUE override of thesis.yaml for the suspension co-design (say "
-        "parameters.tf=0.1 for a quick run)",
-    )
-    ap.add_argument("--no-suspension", action="store_true")
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "peers.json"))
-    args = ap.parse_args()
-    load_start = os.getloadavg()
+def cart_pole_section(args) -> dict:
+    """Every cart-pole row, the ratios, the work-precision view and dymos's target."""
     rows, skipped = [], []
     no_rockit = available("rockit")
     if no_rockit:
@@ -545,14 +533,10 @@ def main() -> None:
         }
 
     levels = (1e-2, 1e-4, 1e-6)
-    res = {
+    return {
         "problem": "cart-pole swing-up (Kelly 2017)",
         "J_star": J_STAR,
         "ipopt": IPOPT,
-        "machine": platform.processor() or platform.machine(),
-        "cpus": os.cpu_count(),
-        "casadi": ca.__version__,
-        "versions": versions(),
         "rows": rows,
         "ratios": ratio("rockit radau-3 held", "toolkit radau-3 held"),
         "dymos_ratios": ratio("dymos radau-3 node", "toolkit radau-3 node"),
@@ -562,28 +546,84 @@ def main() -> None:
         "work_precision": work_precision(rows, levels),
         "dymos_target": dymos_target(rows),
         "skipped": skipped,
-        "load_average_start": load_start,
+        "load_average_start": os.getloadavg(),
     }
-    if not args.no_suspension:
-        sus = {"overrides": args.suspension_set, "rows": []}
-        for scheme, degree in (("radau", 3), ("trapezoidal", 1)):
-            sus["rows"].append(timed(suspension_toolkit, args.suspension_set, scheme, degree))
-            say(sus["rows"][-1])
-        if not no_rockit:
-            sus["rows"].append(timed(suspension_rockit, args.suspension_set))
-            say(sus["rows"][-1])
-            mine, peer = sus["rows"][0], sus["rows"][-1]
-            sus["ratio"] = peer["total_s"] / mine["total_s"]
-            sus["cpu_ratio"] = peer["cpu_s"] / mine["cpu_s"]
-            sus["objective_difference"] = abs(peer["objective"] / mine["objective"] - 1)
-        res["suspension"] = sus
-    res["load_average"] = os.getloadavg()
-    write_json(Path(args.out), res)
-    write_text(Path(args.out).with_suffix(".md"), markdown(res))
-    for key in ("ratios", "dymos_ratios"):
-        for n, v in res[key].items():
-            print(f"{key} at N = {n}: {v:.1f}x")
-    print(f"wrote {args.out} and {Path(args.out).with_suffix('.md')}")
+
+
+def suspension_section(overrides: list[str]) -> dict:
+    """The suspension co-design by the toolkit (Radau-3, trapezoidal) and by rockit."""
+    sus: dict = {"overrides": overrides, "rows": [], "load_average_start": os.getloadavg()}
+    for scheme, degree in (("radau", 3), ("trapezoidal", 1)):
+        sus["rows"].append(timed(suspension_toolkit, overrides, scheme, degree))
+        say(sus["rows"][-1])
+    if available("rockit") is None:
+        sus["rows"].append(timed(suspension_rockit, overrides))
+        say(sus["rows"][-1])
+        mine, peer = sus["rows"][0], sus["rows"][-1]
+        sus["ratio"] = peer["total_s"] / mine["total_s"]
+        sus["cpu_ratio"] = peer["cpu_s"] / mine["cpu_s"]
+        sus["objective_difference"] = abs(peer["objective"] / mine["objective"] - 1)
+    sus["load_average_end"] = os.getloadavg()
+    return sus
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[100, 400, 1600])
+    ap.add_argument("--precision-sizes", type=int, nargs="+", default=[25, 50, 100, 200, 400])
+    ap.add_argument(
+        "--dymos-sizes",
+        type=int,
+        nargs="+",
+        default=None,
+        help="dymos's N (default: --sizes and 25, 50; OpenMDAO's dense total Jacobian and "
+        "colouring make N = 1600 take hours and gigabytes)",
+    )
+    ap.add_argument(
+        "--suspension-set",
+        action="append",
+        default=[],
+        help="KEY=VALUE override of thesis.yaml for the suspension co-design (say "
+        "parameters.tf=0.1 for a quick run)",
+    )
+    ap.add_argument(
+        "--only",
+        choices=("cartpole", "suspension"),
+        default=None,
+        help="run one section, keep the other from the existing --out file",
+    )
+    ap.add_argument("--merge", default=None, help="take the sections of this peers JSON too")
+    ap.add_argument("--no-suspension", action="store_true")
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "peers.json"))
+    args = ap.parse_args()
+    out = Path(args.out)
+    res: dict = json.loads(out.read_text()) if (args.only or args.merge) and out.exists() else {}
+    res.update(
+        machine=platform.processor() or platform.machine(),
+        cpus=os.cpu_count(),
+        casadi=ca.__version__,
+        versions=versions(),
+    )
+
+    def save() -> None:  # after every section: an interrupted run keeps what it has
+        res["load_average"] = os.getloadavg()
+        write_json(out, res)
+        write_text(out.with_suffix(".md"), markdown(res))
+
+    if args.merge:
+        other = json.loads(Path(args.merge).read_text())
+        res.update({k: v for k, v in other.items() if k not in ("machine", "cpus", "versions")})
+        save()
+    if args.only in (None, "cartpole") and not args.merge:
+        res.update(cart_pole_section(args))
+        save()
+        for key in ("ratios", "dymos_ratios"):
+            for n, v in res[key].items():
+                print(f"{key} at N = {n}: {v:.1f}x")
+    if args.only in (None, "suspension") and not args.no_suspension and not args.merge:
+        res["suspension"] = suspension_section(args.suspension_set)
+        save()
+    print(f"wrote {out} and {out.with_suffix('.md')}")
 
 
 if __name__ == "__main__":
