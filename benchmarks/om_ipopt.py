@@ -17,10 +17,17 @@ own IPOPT 3.14 and MUMPS).
 
 from __future__ import annotations
 
+import os
+import tempfile
 import time
 
 import numpy as np
-from openmdao.core.driver import Driver
+
+# OpenMDAO writes its reports and colouring files under `<script>_out/` in the working
+# directory: keep them out of the repository
+os.environ.setdefault("OPENMDAO_WORKDIR", tempfile.mkdtemp(prefix="openmdao_"))
+
+from openmdao.core.driver import Driver  # noqa: E402
 
 INF = 1e20  # IPOPT's "no bound"
 

@@ -115,7 +115,7 @@ def dymos_run(N: int, scheme: str = "radau") -> dict:
     import dymos as dm
     import openmdao.api as om
     from dymos.examples.cart_pole.cartpole_dynamics import CartPoleDynamics
-    from om_ipopt import CyIpoptDriver
+    from om_ipopt import CyIpoptDriver  # also keeps OpenMDAO's files out of the tree
 
     t = time.perf_counter()
     p = om.Problem(reports=False)

@@ -13,9 +13,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 def test_ipopt_driver_finds_the_constrained_minimum():
     """min (x - 3)^2 + (y + 1)^2 s.t. x + y = 1, 0 <= x <= 1.5: the line's nearest point to
     (3, -1) is (2.5, -1.5), outside x <= 1.5, so x = 1.5, y = -0.5, f = 2.25 + 0.25."""
-    om = pytest.importorskip("openmdao.api")
+    pytest.importorskip("openmdao")
     pytest.importorskip("cyipopt")
-    from om_ipopt import CyIpoptDriver
+    import openmdao.api as om
+    from om_ipopt import CyIpoptDriver  # also keeps OpenMDAO's files out of the tree
 
     p = om.Problem(reports=False)
     p.model.add_subsystem("f", om.ExecComp("f = (x - 3)**2 + (y + 1)**2"), promotes=["*"])
