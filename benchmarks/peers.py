@@ -501,6 +501,7 @@ def versions() -> dict:
 
 def cart_pole_section(args) -> dict:
     """Every cart-pole row, the ratios, the work-precision view and dymos's target."""
+    load_start = os.getloadavg()
     rows, skipped = [], []
     no_rockit = available("rockit")
     if no_rockit:
@@ -546,7 +547,7 @@ def cart_pole_section(args) -> dict:
         "work_precision": work_precision(rows, levels),
         "dymos_target": dymos_target(rows),
         "skipped": skipped,
-        "load_average_start": os.getloadavg(),
+        "load_average_start": load_start,
     }
 
 
