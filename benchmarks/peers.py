@@ -432,10 +432,13 @@ NOTES = (
     "order 3 (three LGR collocation nodes per segment, as the toolkit's Radau-3), compressed, "
     "controls at every node with value continuity (no rate continuity), the F^2 cost as a state, "
     "the example's control scaling (ref 0.01).",
-    "Where a peer wins: on this problem dymos's node controls and the toolkit's are equally "
-    "accurate per interval (the same error at the same N); the toolkit with the force held per "
-    "interval (rockit's only control kind) is far less accurate per interval, so node controls "
-    "are the toolkit's default for collocation.",
+    "Where a peer wins (see the table): dymos's controls (values at all four nodes of a "
+    "segment, continuous across segments) are as accurate per interval as the toolkit's Radau "
+    "node controls at N = 100 and slightly more accurate at N = 400; with the force held per "
+    "interval rockit's IPOPT needs fewer iterations than the toolkit's at N = 1600 (the same "
+    "NLP, scaled differently), so rockit's solve alone can be as fast or faster there; its "
+    "build is what costs it. The toolkit's held force (rockit's only control kind) is far less "
+    "accurate per interval than node controls, which is why they are the toolkit's default.",
 )
 
 
