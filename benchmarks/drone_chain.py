@@ -15,8 +15,9 @@ design, validated on both flights; the three-drone chain's long flight.
 - size_unlifted: the same without the files' design lifting (the dense design rows of the
   Hessian make IPOPT's set-up superlinear);
 - initial: the initial design validated on both flights (51-segment tethers, exact law);
-- search: the design search alone (the co-design's first stage), shared and per station, as
-  shipped and with the rest state's Newton started per trial design (`RestStartPerDesign`);
+- search: the design search alone (the co-design's first stage), shared and per station, with
+  the rest state's Newton started per trial design (shipped) and from the initial design's
+  rest state (`InitialRestStart`, before);
 - codesign / per_station: `codesign solve two_drones.yaml` (and with nlp.per_station=true),
   status, iterations, wall and CPU times (search and NLP), the NLP objective, the design
   validated on both flights with the metrics per drone and station;
@@ -34,8 +35,6 @@ import os
 import sys
 import time
 from pathlib import Path
-
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -147,32 +146,23 @@ def solved(path: Path, overrides: list[str]) -> tuple[dict, dict, object]:
     return out, design, cfg
 
 
-class RestStartPerDesign(ShootingObjective):
-    """Experiment: the search's rest-state rootfinder started from each trial design's own
-    rest state (`ClosedLoop.rest_state`) instead of the initial design's, which is far from
-    the rest state of other designs when a drone rests at its tilt limit (two drones)."""
+class InitialRestStart(ShootingObjective):
+    """The search before its rest start per trial design: the rest state's Newton started
+    from the initial design's rest state at every trial design (for the comparison)."""
 
-    def evaluate(self, d):
-        d = np.asarray(d, float).ravel()
-        if self._last is None or not np.array_equal(self._last[0], d):
-            loop = self.cfg.search_loop(float(self.cfg.sharpness))
-            unknown, _, _ = loop.rest_roles
-            try:
-                xr, zr = loop.rest_state(d, self.cfg.flight.start())
-                self.u0 = np.r_[xr[unknown], zr]
-            except (ValueError, RuntimeError):  # no rest state: the shipped start
-                pass
-        return super().evaluate(d)
+    def rest_start(self, d):
+        return self.u0
 
 
 def searches() -> dict:
-    """The design search alone (the co-design's first stage), shared and per station, as
-    shipped and with the rest start per design, each design validated on both flights."""
+    """The design search alone (the co-design's first stage), shared and per station, with
+    the rest state's Newton started per trial design (shipped) and from the initial design's
+    rest state (before), each design validated on both flights."""
     out = {}
     for key, sets in (("shared", []), ("per_station", ["model.options.nlp.per_station=true"])):
         spec = load_problem(TWO, sets)
         _, cfg, _ = parse_options(spec.config["model"]["options"])
-        for start, cls in (("shipped", ShootingObjective), ("per_design", RestStartPerDesign)):
+        for start, cls in (("initial_rest", InitialRestStart), ("per_design", ShootingObjective)):
             c = time.process_time()
             s = single_shooting(cfg, objective=cls(cfg))
             rec = validated(s.design, cfg)

@@ -122,6 +122,24 @@ def test_per_station_designs_name_each_station_and_agree_with_the_shared_design(
     assert np.abs(gp[:6] - gp[6:]).max() > 1e-3 * np.abs(gs).max()
 
 
+def test_the_search_starts_each_rest_state_from_the_trial_design():
+    """The search's rest-state Newton starts from the trial design's own rest state. Halfway
+    from the initial design (drone 1 resting at its tilt limit 11.5 m off its reference) to a
+    searched one, Newton from the initial design's rest state diverges (the simulation fails)
+    though the design has a rest state; from its own it converges and the simulation runs."""
+    cfg = chain_config(2)
+    obj = ShootingObjective(cfg)
+    d = 0.5 * (D0 + np.array([0.907, 0.0749, 5.03, 0.004, 0.0181, 0.327]))
+    try:  # the initial design's rest state as the start: NaN, or the integrator gives up
+        J_old = float(obj.fun(d, obj.u0)[0])
+    except RuntimeError:
+        J_old = np.nan
+    assert not np.isfinite(J_old)
+    J, g, c, _ = obj.evaluate(d)
+    assert obj.failures == 0 and np.isfinite(J) and J < obj.failure_cost
+    assert np.all(np.isfinite(g)) and np.abs(g).max() > 0 and np.all(np.isfinite(c))
+
+
 def test_validation_records_key_metrics_by_drone_and_station():
     """summary.json's `validation` of two drones: by flight, `within_limits`, the metrics of
     drone / station k ending in _k, the designs of both stations."""

@@ -97,7 +97,8 @@ class ShootingObjective:
     The path limits of the NLP (`ClosedLoop.path_limits`: tensions, spring stroke, unwound
     length, ground clearance) sampled every `sample_dt` seconds (default: at the NLP's grid
     points), as margins >= 0. The initial
-    state is the rest state as an implicit function of the design. A design whose
+    state is the rest state as an implicit function of the design, its Newton iteration
+    started from the trial design's own rest state (`rest_start`). A design whose
     simulation fails (CVODES gives up, or NaN) costs `failure_cost` with zero gradients, so
     that a line search backs off from it; such calls are counted."""
 
@@ -164,15 +165,30 @@ class ShootingObjective:
         both = ca.vertcat(J, margins)
         jac = ca.jacobian(both, d)
         self.fun = ca.Function("J", [d, u0], [J, jac[0, :], margins, jac[1:, :]])
+        self.loop = loop
         unknown, _, _ = loop.rest_roles
         xr, zr = loop.rest_state(cfg.initial_design_vector(), fl.start())
-        self.u0 = np.r_[xr[unknown], zr]
+        self.u0 = np.r_[xr[unknown], zr]  # the initial design's rest state
         self.n_margins = int(margins.numel())
         self.failure_cost = float(failure_cost)
         self.evaluations = 0
         self.failures = 0
         self.history: list[tuple[np.ndarray, float, bool]] = []
         self._last: tuple[np.ndarray, tuple] | None = None
+
+    def rest_start(self, d: np.ndarray) -> np.ndarray:
+        """The rest state's unknowns at design `d` (`ClosedLoop.rest_state`, from the
+        catenaries that balance its springs): the start of the rest-state Newton inside the
+        objective. Started from the initial design's rest state instead, Newton diverges at
+        designs far from it (two drones: at the initial design drone 1 rests at its tilt limit
+        11.5 m off its reference; 143 of 206 simulations of the search failed so). Where `d`
+        has no rest state of its own, the initial design's rest state."""
+        unknown, _, _ = self.loop.rest_roles
+        try:
+            xr, zr = self.loop.rest_state(d, self.cfg.flight.start())
+        except (ValueError, RuntimeError):
+            return self.u0
+        return np.r_[xr[unknown], zr]
 
     def evaluate(self, d: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         """(J, dJ/dd, margins >= 0, d margins/dd) at design `d` (memoized on the last d)."""
@@ -181,7 +197,7 @@ class ShootingObjective:
             return self._last[1]
         self.evaluations += 1
         try:
-            vals = [np.array(v) for v in self.fun(d, self.u0)]
+            vals = [np.array(v) for v in self.fun(d, self.rest_start(d))]
             J, g, c, dc = vals[0].item(), vals[1].ravel(), vals[2].ravel(), vals[3]
             ok = np.isfinite(J) and all(np.all(np.isfinite(v)) for v in (g, c, dc))
         except RuntimeError:
