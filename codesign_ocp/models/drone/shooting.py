@@ -165,7 +165,7 @@ class ShootingObjective:
         both = ca.vertcat(J, margins)
         jac = ca.jacobian(both, d)
         self.fun = ca.Function("J", [d, u0], [J, jac[0, :], margins, jac[1:, :]])
-        self.loop = loop
+        self.loop, self.p_start = loop, fl.start()
         unknown, _, _ = loop.rest_roles
         xr, zr = loop.rest_state(cfg.initial_design_vector(), fl.start())
         self.u0 = np.r_[xr[unknown], zr]  # the initial design's rest state
@@ -185,7 +185,7 @@ class ShootingObjective:
         has no rest state of its own, the initial design's rest state."""
         unknown, _, _ = self.loop.rest_roles
         try:
-            xr, zr = self.loop.rest_state(d, self.cfg.flight.start())
+            xr, zr = self.loop.rest_state(d, self.p_start)
         except (ValueError, RuntimeError):
             return self.u0
         return np.r_[xr[unknown], zr]
