@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -140,6 +141,26 @@ def test_the_search_starts_each_rest_state_from_the_trial_design():
     assert np.all(np.isfinite(g)) and np.abs(g).max() > 0 and np.all(np.isfinite(c))
 
 
+def test_the_unwound_margin_keeps_tether_on_every_drum_in_the_nlp_only():
+    """nlp.unwound_margin: the NLP's (and its search's) limit lt <= L_tot - margin on every
+    station; the validation model keeps the drum's own limit lt <= L_tot."""
+    cfg = chain_config(2, unwound_margin=3.0)
+    plain = chain_config(2)
+
+    def unwound_margins(loop):
+        x = np.zeros(loop.nx)
+        for k in (1, 2):
+            x[loop.index("lt" + loop.suffix(k))] = 98.0  # 2 m left on the drum
+        sig = loop.signals(x, np.zeros(loop.nz), np.tile(D0, 2), np.zeros(12))
+        lim = [m for m in loop.path_limits(x, sig, np.tile(D0, 2)) if m.name == "tether_unwound"]
+        return np.array(ca.evalf(lim[0].ub - lim[0].expr)).ravel()  # >= 0 where it holds
+
+    np.testing.assert_allclose(unwound_margins(plain.nlp_loop(1000.0)), [2.0, 2.0])
+    np.testing.assert_allclose(unwound_margins(cfg.nlp_loop(1000.0)), [-1.0, -1.0])
+    np.testing.assert_allclose(unwound_margins(cfg.search_loop(1000.0)), [-1.0, -1.0])
+    np.testing.assert_allclose(unwound_margins(cfg.validation_loop(4)), [2.0, 2.0])
+
+
 def test_validation_records_key_metrics_by_drone_and_station():
     """summary.json's `validation` of two drones: by flight, `within_limits`, the metrics of
     drone / station k ending in _k, the designs of both stations."""
@@ -228,6 +249,8 @@ def test_the_chain_animation_is_a_gif_of_the_flight(tmp_path):
         ("model.options.flights.codesign.drones.0.waypoints=[[20,0,20],[30,10,40],"
          "[40,-5,50],[25,5,-1]]", "flights.codesign.drones[0].waypoints[3]"),
         ("model.options.nlp.per_station=1", "nlp.per_station"),
+        ("model.options.nlp.unwound_margin=-1", "nlp.unwound_margin"),
+        ("model.options.nlp.unwound_margin=100", "nlp.unwound_margin"),
     ],
 )  # fmt: skip
 def test_bad_chain_input_is_exit_two_naming_the_key(override, key, capsys):

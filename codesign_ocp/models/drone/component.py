@@ -10,7 +10,8 @@
   N of drones in the chain, 1), ``station_mass`` (of a station riding on a drone, SPEC §5).
 - ``nlp``: ``tether`` (quasi_static | dynamic), ``segments``, ``N``, ``sharpness``, ``stops``,
   ``per_station`` (one design per station instead of one shared design), ``clearance_margin``
-  (the NLP keeps this much more ground clearance than the limit, 0.5 m), ``search_segments``
+  (the NLP keeps this much more ground clearance than the limit, 0.5 m), ``unwound_margin``
+  (the NLP keeps this much tether on each drum, 0 m), ``search_segments``
   (of the single-shooting search's chain, 10), ``search_ftol`` (SLSQP's tolerance there, 1e-5).
 - ``validation``: ``segments`` (51), ``N`` (output intervals of the simulation), ``flight``
   (the flight of ``mode: validation``: ``long`` or ``codesign``).
@@ -61,7 +62,7 @@ _TOP = {
 }  # fmt: skip
 _NLP = {
     "tether", "segments", "N", "sharpness", "stops", "per_station", "clearance_margin",
-    "search_segments", "search_ftol", "pulley_inertia",
+    "search_segments", "search_ftol", "pulley_inertia", "unwound_margin",
 }  # fmt: skip
 _VAL = {"segments", "N", "flight"}
 _CONF = {"base", "drones", "station_mass"}
@@ -229,6 +230,7 @@ def parse_options(options: dict | None) -> tuple[str, DroneProblemConfig, dict]:
             stops=nlp.get("stops", False),
             per_station=nlp.get("per_station", False),
             clearance_margin=float(nlp.get("clearance_margin", 0.5)),
+            unwound_margin=float(nlp.get("unwound_margin", 0.0)),
             validation_segments=val.get("segments", 51),
             search_segments=nlp.get("search_segments", 10),
             search_ftol=nlp.get("search_ftol", 1e-5),

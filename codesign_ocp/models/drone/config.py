@@ -49,6 +49,9 @@ class DroneProblemConfig:
     # the NLP (and its search) keep this much more ground clearance than the limit: the
     # dynamic tether of the validation model dips below the chain at rest by its waves
     clearance_margin: float = 0.5
+    # the NLP (and its search) keep this much tether on the drum (lt <= L_tot - margin): a
+    # design that unwinds the whole tether on the co-design flight runs it out on a longer one
+    unwound_margin: float = 0.0
     # segments of the validation model's dynamic tethers (Table 3.2)
     validation_segments: int = 51
     # segments of the single-shooting search's chain at rest (3x faster at 10 than at 51,
@@ -75,6 +78,10 @@ class DroneProblemConfig:
             raise ValueError(f"search_ftol: must be a positive number, got {self.search_ftol!r}")
         if not self.clearance_margin >= 0:
             raise ValueError(f"clearance_margin: must be >= 0, got {self.clearance_margin}")
+        if not 0 <= self.unwound_margin < self.params.station.L_tot:
+            raise ValueError(
+                f"unwound_margin: must be >= 0 and below L_tot, got {self.unwound_margin}"
+            )
         p = self.params
         for fl in self.flights().values():
             if fl.n_drones != p.n_drones:
@@ -97,11 +104,13 @@ class DroneProblemConfig:
 
     def nlp_params(self) -> SystemParams:
         """The parameters of the NLP's model: without the stop springs unless ``stops``, the
-        ground clearance raised by ``clearance_margin``, the pulley's inertia if
-        ``pulley_inertia``."""
+        ground clearance raised by ``clearance_margin``, ``unwound_margin`` kept on every drum,
+        the pulley's inertia if ``pulley_inertia``."""
         p = self.params
         tp = replace(p.tether, ground_clearance=p.tether.ground_clearance + self.clearance_margin)
-        st = replace(p.station, pulley_inertia=self.pulley_inertia)
+        st = replace(
+            p.station, pulley_inertia=self.pulley_inertia, drum_reserve=self.unwound_margin
+        )
         st = st if self.stops else replace(st, k_stop=1e-12)
         return replace(p, tether=tp, station=st)
 

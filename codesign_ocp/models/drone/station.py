@@ -46,6 +46,8 @@ class StationParams:
     ``pulley_inertia``: False drops m_p ẍs (c_p ẋs = F_w - ks xs + F_stop): the NLP's model,
     where the pulley on a taut tether (its axial stiffness EA / l_free, some 4000 N/m) is a
     lightly damped mode near 90 rad/s that its grid cannot resolve.
+    ``drum_reserve``: tether length the limit lt <= L_tot - drum_reserve keeps on the drum (0:
+    the drum may run empty; the NLP's margin, ``nlp.unwound_margin``).
     """
 
     m_p: float = 0.5
@@ -65,11 +67,12 @@ class StationParams:
     torque_sign: Literal["fix", "spec"] = "fix"
     adaptive_thresholds: bool = False
     pulley_inertia: bool = True
+    drum_reserve: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if type(v) is float and v <= 0 and f.name not in ("c_p", "b_w"):
+            if type(v) is float and v <= 0 and f.name not in ("c_p", "b_w", "drum_reserve"):
                 raise ValueError(f"{f.name}: must be positive, got {v}")
             if type(v) is float and v < 0:
                 raise ValueError(f"{f.name}: must be >= 0, got {v}")

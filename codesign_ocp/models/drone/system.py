@@ -313,8 +313,9 @@ class ClosedLoop:
             PathLimit("spring_stroke", xs - xsmax, -np.inf, 0.0, 0.1),
             PathLimit("spring_stroke_min", xs, 0.0, np.inf, 0.1),
             # the winch cannot unwind more than the whole tether (the drum radius needs
-            # lw = L_tot - lt >= 0)
-            PathLimit("tether_unwound", lt - L_tot, -np.inf, 0.0, 10.0),
+            # lw = L_tot - lt >= 0), less what the NLP keeps in reserve
+            PathLimit("tether_unwound", lt - (L_tot - p.station.drum_reserve), -np.inf, 0.0,
+                      10.0),  # fmt: skip
         ] + ([
             PathLimit("ground_clearance", sig["clearance"], p.tether.ground_clearance, np.inf,
                       1.0)
