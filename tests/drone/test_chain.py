@@ -258,3 +258,24 @@ def test_bad_chain_input_is_exit_two_naming_the_key(override, key, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "two_drones.yaml" in err
     assert key in err
+
+
+@pytest.mark.slow
+def test_two_drone_codesign_converges_and_validates_on_the_codesign_flight(tmp_path):
+    """Issue 11: `codesign solve two_drones.yaml` (the design search with its rest start per
+    trial design, then the NLP from its trajectory) reaches Solve_Succeeded; the design
+    re-simulated with 51 dynamic segments per tether and the exact law is within limits and
+    within 5 % of the NLP's cost on the co-design flight, and far better than the initial
+    design (292.5: drone 1 dragged 15 m off its reference). The long flight is not asserted:
+    docs/results/two_drones.md reports where this design leaves its limits there."""
+    from codesign_ocp.models.drone.validation import validate
+
+    out = tmp_path / "run"
+    assert main(["solve", str(TWO), "--out", str(out), "--quiet"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "Solve_Succeeded"
+    v = s["validation"]["codesign"]
+    assert v["segments"] == 51 and v["law"] == "exact" and v["within_limits"]
+    assert abs(v["relative_difference"]) < 0.05
+    _, cfg, _ = parse_options(load_problem(TWO).config["model"]["options"])
+    assert v["cost"] < 0.05 * validate(cfg.initial_design_vector(), cfg)["cost"]
