@@ -18,6 +18,8 @@ design, validated on both flights; the three-drone chain's long flight.
 - search: the design search alone (the co-design's first stage), shared and per station, with
   the rest state's Newton started per trial design (shipped) and from the initial design's
   rest state (`InitialRestStart`, before);
+- from_search: the NLP (as `codesign solve`) from the design of part `search`'s shared search
+  instead of its own search (SLSQP's path, and so its local optimum, depends on round-off);
 - codesign / per_station: `codesign solve two_drones.yaml` (and with nlp.per_station=true),
   status, iterations, wall and CPU times (search and NLP), the NLP objective, the design
   validated on both flights with the metrics per drone and station;
@@ -44,7 +46,9 @@ from codesign_ocp.io.loader import load_problem  # noqa: E402
 from codesign_ocp.models.drone.component import parse_options  # noqa: E402
 from codesign_ocp.models.drone.shooting import (  # noqa: E402
     ShootingObjective,
+    StagedResult,
     sequential_design,
+    shooting_search,
     single_shooting,
 )
 from codesign_ocp.nlp import TranscribedNLP  # noqa: E402
@@ -59,6 +63,7 @@ PART_NAMES = (
     "size_unlifted",
     "initial",
     "search",
+    "from_search",
     "codesign",
     "per_station",
     "sequential",
@@ -129,11 +134,16 @@ def tracking(records: dict) -> dict:
     }
 
 
-def solved(path: Path, overrides: list[str]) -> tuple[dict, dict, object]:
+def solved(
+    path: Path, overrides: list[str], found: StagedResult | None = None
+) -> tuple[dict, dict, object]:
     """The file's co-design (as `codesign solve`, within the file's `solver.time_limit_s`),
-    with CPU time and tracking errors."""
+    with CPU time and tracking errors; `found`: the NLP from this search's design instead of
+    the file's own search."""
     spec = load_problem(path, overrides)
     _, cfg, _ = parse_options(spec.config["model"]["options"])
+    if found is not None:
+        spec.problem.extend(design_search=lambda p: shooting_search(cfg, p, found=found))
     c = time.process_time()
     with time_limit(spec.time_limit_s):
         out, design = codesign(spec, cfg)
@@ -224,6 +234,15 @@ def main(argv=None) -> int:
         save()
     if "search" not in skip:
         out["search"] = searches()
+        save()
+    if "from_search" not in skip:  # the NLP from the better (shared) search of part `search`
+        s = out["search"]["shared_per_design"]
+        found = StagedResult(s["design"], s["objective"], s["success"], s["stages"], s["time_s"])
+        out["from_search"], designs["from_search"], _ = solved(TWO, [], found)
+        c = out["from_search"]
+        print(f"NLP from the search's design: {c['status']}, {c['iterations']} iterations, "
+              f"{c['time_nlp_s']:.0f} s, NLP J = {c['nlp_objective']:.4f}; "
+              f"{brief(c['validated'])}", flush=True)  # fmt: skip
         save()
     for key, sets in (("codesign", []), ("per_station", ["model.options.nlp.per_station=true"])):
         if key in skip:

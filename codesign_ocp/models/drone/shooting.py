@@ -327,13 +327,15 @@ def sequential_design(
     )
 
 
-def shooting_search(cfg: DroneProblemConfig, parameters: dict) -> dict:
+def shooting_search(
+    cfg: DroneProblemConfig, parameters: dict, found: StagedResult | None = None
+) -> dict:
     """The continuation strategy's ``design_search: hook``: single shooting over the design
     variables on the NLP's own model (IDAS with sensitivities: a minute, not the NLP's many
     iterations from the initial design), and the model's trajectory at the design found as
-    the NLP's start."""
+    the NLP's start. `found`: a search already run (the NLP then starts from its design)."""
     k = float(parameters.get("sharpness", cfg.sharpness))
-    res = single_shooting(cfg, sharpness=k)
+    res = found or single_shooting(cfg, sharpness=k)
     d = np.array([res.design[n] for n in cfg.design_names()])
     loop = cfg.nlp_loop(k)
     x0, _ = rest_state(cfg, design_vector(d, cfg.design_names()), k)
