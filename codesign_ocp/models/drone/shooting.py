@@ -168,7 +168,7 @@ class ShootingObjective:
         self.loop, self.p_start = loop, fl.start()
         unknown, _, _ = loop.rest_roles
         xr, zr = loop.rest_state(cfg.initial_design_vector(), fl.start())
-        self.u0 = np.r_[xr[unknown], zr]  # the initial design's rest state
+        self.u0 = self._rest_last = np.r_[xr[unknown], zr]  # the initial design's rest state
         self.n_margins = int(margins.numel())
         self.failure_cost = float(failure_cost)
         self.evaluations = 0
@@ -182,13 +182,15 @@ class ShootingObjective:
         objective. Started from the initial design's rest state instead, Newton diverges at
         designs far from it (two drones: at the initial design drone 1 rests at its tilt limit
         11.5 m off its reference; 143 of 206 simulations of the search failed so). Where `d`
-        has no rest state of its own, the initial design's rest state."""
+        has no rest state of its own (from that start), the last trial design's that had one
+        (the initial design's at first): the nearest start known."""
         unknown, _, _ = self.loop.rest_roles
         try:
             xr, zr = self.loop.rest_state(d, self.p_start)
         except (ValueError, RuntimeError):
-            return self.u0
-        return np.r_[xr[unknown], zr]
+            return self._rest_last
+        self._rest_last = np.r_[xr[unknown], zr]
+        return self._rest_last
 
     def evaluate(self, d: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         """(J, dJ/dd, margins >= 0, d margins/dd) at design `d` (memoized on the last d)."""
