@@ -22,8 +22,10 @@ from contextlib import contextmanager
 from typing import Any
 
 INTERRUPTED = "interrupted"
+#: a SIGTERM (a job scheduler's wall time, `kill`, `timeout`): stopped like Ctrl-C
+TERMINATED = "terminated (SIGTERM)"
 #: codes a parent process writes into the shared stop value
-CODES = {1: INTERRUPTED, 2: "time limit"}
+CODES = {1: INTERRUPTED, 2: "time limit", 3: TERMINATED}
 
 
 def time_limit_reason(limit_s: float) -> str:
@@ -39,6 +41,9 @@ class StopRequest:
         self.limit_s: float | None = None
         #: a multiprocessing value a parent process sets (a key of CODES)
         self.shared: Any = None
+        #: a multiprocessing value this process sets to 1 once it has seen the parent's request
+        #: (it is then winding up: the parent gives it longer before killing it)
+        self.seen: Any = None
         #: called with (nlp, w, p, iteration, objective) at every IPOPT iteration
         self.sink: Callable[..., None] | None = None
         #: how many `time_limit` blocks are open (0: a lone solve owns the request)
@@ -53,6 +58,8 @@ class StopRequest:
                 if code == 2
                 else CODES.get(code, INTERRUPTED)
             )
+            if self.seen is not None:
+                self.seen.value = 1
         if self.reason is None and self.deadline is not None and time.monotonic() >= self.deadline:
             self.reason = time_limit_reason(self.limit_s or math.nan)
         return self.reason
@@ -84,21 +91,29 @@ def time_limit(limit_s: float | None) -> Iterator[StopRequest]:
 
 
 class counting_sigint:  # noqa: N801 (a context manager, named as one)
-    """Within the block, Ctrl-C is counted (`count`) instead of raising KeyboardInterrupt
-    (main thread only; elsewhere signals are left alone)."""
+    """Within the block, Ctrl-C is counted (`count`) instead of raising KeyboardInterrupt, and
+    with `sigterm=True` SIGTERM too (`terminated`) instead of its handler's action (main
+    thread only; elsewhere signals are left alone)."""
 
-    def __init__(self) -> None:
+    def __init__(self, sigterm: bool = False) -> None:
         self.count = 0
-        self.previous: Any = None
+        self.terminated = 0
+        self.sigterm = sigterm
+        self.previous: dict[int, Any] = {}
 
     def __enter__(self) -> counting_sigint:
         if threading.current_thread() is threading.main_thread():
-            self.previous = signal.signal(signal.SIGINT, self._handler)
+            self.previous[signal.SIGINT] = signal.signal(signal.SIGINT, self._handler)
+            if self.sigterm:
+                self.previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, self._handler)
         return self
 
     def _handler(self, signum: int, frame: Any) -> None:
-        self.count += 1
+        if signum == signal.SIGTERM:
+            self.terminated += 1
+        else:
+            self.count += 1
 
     def __exit__(self, *exc: Any) -> None:
-        if self.previous is not None:
-            signal.signal(signal.SIGINT, self.previous)
+        for signum, previous in self.previous.items():
+            signal.signal(signum, previous)
