@@ -2,8 +2,8 @@
 two-drone co-design (shared and per-station designs) against the initial and the sequential
 design, validated on both flights; the three-drone chain's long flight.
 
-    python benchmarks/drone_chain.py [--skip size,size_unlifted,initial,search,codesign,
-                                             per_station,sequential,three]
+    python benchmarks/drone_chain.py [--skip size,size_unlifted,initial,search,from_search,
+                                             codesign,per_station,sequential,three]
                                      [--time-limit S] [--figures docs/results/figures]
                                      [--animation]
                                      [--out benchmarks/results/drone_chain.json]
