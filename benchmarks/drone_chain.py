@@ -2,8 +2,8 @@
 two-drone co-design (shared and per-station designs) against the initial and the sequential
 design, validated on both flights; the three-drone chain's long flight.
 
-    python benchmarks/drone_chain.py [--skip size,size_unlifted,initial,search,codesign,
-                                             per_station,sequential,three]
+    python benchmarks/drone_chain.py [--skip size,size_unlifted,initial,search,from_search,
+                                             codesign,per_station,sequential,three]
                                      [--time-limit S] [--figures docs/results/figures]
                                      [--animation]
                                      [--out benchmarks/results/drone_chain.json]
@@ -15,8 +15,11 @@ design, validated on both flights; the three-drone chain's long flight.
 - size_unlifted: the same without the files' design lifting (the dense design rows of the
   Hessian make IPOPT's set-up superlinear);
 - initial: the initial design validated on both flights (51-segment tethers, exact law);
-- search: the design search alone (the co-design's first stage), shared and per station, as
-  shipped and with the rest state's Newton started per trial design (`RestStartPerDesign`);
+- search: the design search alone (the co-design's first stage), shared and per station, with
+  the rest state's Newton started per trial design (shipped) and from the initial design's
+  rest state (`InitialRestStart`, before);
+- from_search: the NLP (as `codesign solve`) from the design of part `search`'s shared search
+  instead of its own search (SLSQP's path, and so its local optimum, depends on round-off);
 - codesign / per_station: `codesign solve two_drones.yaml` (and with nlp.per_station=true),
   status, iterations, wall and CPU times (search and NLP), the NLP objective, the design
   validated on both flights with the metrics per drone and station;
@@ -35,8 +38,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
@@ -45,7 +46,9 @@ from codesign_ocp.io.loader import load_problem  # noqa: E402
 from codesign_ocp.models.drone.component import parse_options  # noqa: E402
 from codesign_ocp.models.drone.shooting import (  # noqa: E402
     ShootingObjective,
+    StagedResult,
     sequential_design,
+    shooting_search,
     single_shooting,
 )
 from codesign_ocp.nlp import TranscribedNLP  # noqa: E402
@@ -60,6 +63,7 @@ PART_NAMES = (
     "size_unlifted",
     "initial",
     "search",
+    "from_search",
     "codesign",
     "per_station",
     "sequential",
@@ -130,11 +134,16 @@ def tracking(records: dict) -> dict:
     }
 
 
-def solved(path: Path, overrides: list[str]) -> tuple[dict, dict, object]:
+def solved(
+    path: Path, overrides: list[str], found: StagedResult | None = None
+) -> tuple[dict, dict, object]:
     """The file's co-design (as `codesign solve`, within the file's `solver.time_limit_s`),
-    with CPU time and tracking errors."""
+    with CPU time and tracking errors; `found`: the NLP from this search's design instead of
+    the file's own search."""
     spec = load_problem(path, overrides)
     _, cfg, _ = parse_options(spec.config["model"]["options"])
+    if found is not None:
+        spec.problem.extend(design_search=lambda p: shooting_search(cfg, p, found=found))
     c = time.process_time()
     with time_limit(spec.time_limit_s):
         out, design = codesign(spec, cfg)
@@ -147,32 +156,23 @@ def solved(path: Path, overrides: list[str]) -> tuple[dict, dict, object]:
     return out, design, cfg
 
 
-class RestStartPerDesign(ShootingObjective):
-    """Experiment: the search's rest-state rootfinder started from each trial design's own
-    rest state (`ClosedLoop.rest_state`) instead of the initial design's, which is far from
-    the rest state of other designs when a drone rests at its tilt limit (two drones)."""
+class InitialRestStart(ShootingObjective):
+    """The search before its rest start per trial design: the rest state's Newton started
+    from the initial design's rest state at every trial design (for the comparison)."""
 
-    def evaluate(self, d):
-        d = np.asarray(d, float).ravel()
-        if self._last is None or not np.array_equal(self._last[0], d):
-            loop = self.cfg.search_loop(float(self.cfg.sharpness))
-            unknown, _, _ = loop.rest_roles
-            try:
-                xr, zr = loop.rest_state(d, self.cfg.flight.start())
-                self.u0 = np.r_[xr[unknown], zr]
-            except (ValueError, RuntimeError):  # no rest state: the shipped start
-                pass
-        return super().evaluate(d)
+    def rest_start(self, d):
+        return self.u0
 
 
 def searches() -> dict:
-    """The design search alone (the co-design's first stage), shared and per station, as
-    shipped and with the rest start per design, each design validated on both flights."""
+    """The design search alone (the co-design's first stage), shared and per station, with
+    the rest state's Newton started per trial design (shipped) and from the initial design's
+    rest state (before), each design validated on both flights."""
     out = {}
     for key, sets in (("shared", []), ("per_station", ["model.options.nlp.per_station=true"])):
         spec = load_problem(TWO, sets)
         _, cfg, _ = parse_options(spec.config["model"]["options"])
-        for start, cls in (("shipped", ShootingObjective), ("per_design", RestStartPerDesign)):
+        for start, cls in (("initial_rest", InitialRestStart), ("per_design", ShootingObjective)):
             c = time.process_time()
             s = single_shooting(cfg, objective=cls(cfg))
             rec = validated(s.design, cfg)
@@ -234,6 +234,15 @@ def main(argv=None) -> int:
         save()
     if "search" not in skip:
         out["search"] = searches()
+        save()
+    if "from_search" not in skip:  # the NLP from the better (shared) search of part `search`
+        s = out["search"]["shared_per_design"]
+        found = StagedResult(s["design"], s["objective"], s["success"], s["stages"], s["time_s"])
+        out["from_search"], designs["from_search"], _ = solved(TWO, [], found)
+        c = out["from_search"]
+        print(f"NLP from the search's design: {c['status']}, {c['iterations']} iterations, "
+              f"{c['time_nlp_s']:.0f} s, NLP J = {c['nlp_objective']:.4f}; "
+              f"{brief(c['validated'])}", flush=True)  # fmt: skip
         save()
     for key, sets in (("codesign", []), ("per_station", ["model.options.nlp.per_station=true"])):
         if key in skip:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -122,6 +123,44 @@ def test_per_station_designs_name_each_station_and_agree_with_the_shared_design(
     assert np.abs(gp[:6] - gp[6:]).max() > 1e-3 * np.abs(gs).max()
 
 
+def test_the_search_starts_each_rest_state_from_the_trial_design():
+    """The search's rest-state Newton starts from the trial design's own rest state. Halfway
+    from the initial design (drone 1 resting at its tilt limit 11.5 m off its reference) to a
+    searched one, Newton from the initial design's rest state diverges (the simulation fails)
+    though the design has a rest state; from its own it converges and the simulation runs."""
+    cfg = chain_config(2)
+    obj = ShootingObjective(cfg)
+    d = 0.5 * (D0 + np.array([0.907, 0.0749, 5.03, 0.004, 0.0181, 0.327]))
+    try:  # the initial design's rest state as the start: NaN, or the integrator gives up
+        J_old = float(obj.fun(d, obj.u0)[0])
+    except RuntimeError:
+        J_old = np.nan
+    assert not np.isfinite(J_old)
+    J, g, c, _ = obj.evaluate(d)
+    assert obj.failures == 0 and np.isfinite(J) and J < obj.failure_cost
+    assert np.all(np.isfinite(g)) and np.abs(g).max() > 0 and np.all(np.isfinite(c))
+
+
+def test_the_unwound_margin_keeps_tether_on_every_drum_in_the_nlp_only():
+    """nlp.unwound_margin: the NLP's (and its search's) limit lt <= L_tot - margin on every
+    station; the validation model keeps the drum's own limit lt <= L_tot."""
+    cfg = chain_config(2, unwound_margin=3.0)
+    plain = chain_config(2)
+
+    def unwound_margins(loop):
+        x = np.zeros(loop.nx)
+        for k in (1, 2):
+            x[loop.index("lt" + loop.suffix(k))] = 98.0  # 2 m left on the drum
+        sig = loop.signals(x, np.zeros(loop.nz), np.tile(D0, 2), np.zeros(12))
+        lim = [m for m in loop.path_limits(x, sig, np.tile(D0, 2)) if m.name == "tether_unwound"]
+        return np.array(ca.evalf(lim[0].ub - lim[0].expr)).ravel()  # >= 0 where it holds
+
+    np.testing.assert_allclose(unwound_margins(plain.nlp_loop(1000.0)), [2.0, 2.0])
+    np.testing.assert_allclose(unwound_margins(cfg.nlp_loop(1000.0)), [-1.0, -1.0])
+    np.testing.assert_allclose(unwound_margins(cfg.search_loop(1000.0)), [-1.0, -1.0])
+    np.testing.assert_allclose(unwound_margins(cfg.validation_loop(4)), [2.0, 2.0])
+
+
 def test_validation_records_key_metrics_by_drone_and_station():
     """summary.json's `validation` of two drones: by flight, `within_limits`, the metrics of
     drone / station k ending in _k, the designs of both stations."""
@@ -210,6 +249,8 @@ def test_the_chain_animation_is_a_gif_of_the_flight(tmp_path):
         ("model.options.flights.codesign.drones.0.waypoints=[[20,0,20],[30,10,40],"
          "[40,-5,50],[25,5,-1]]", "flights.codesign.drones[0].waypoints[3]"),
         ("model.options.nlp.per_station=1", "nlp.per_station"),
+        ("model.options.nlp.unwound_margin=-1", "nlp.unwound_margin"),
+        ("model.options.nlp.unwound_margin=100", "nlp.unwound_margin"),
     ],
 )  # fmt: skip
 def test_bad_chain_input_is_exit_two_naming_the_key(override, key, capsys):
@@ -217,3 +258,24 @@ def test_bad_chain_input_is_exit_two_naming_the_key(override, key, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "two_drones.yaml" in err
     assert key in err
+
+
+@pytest.mark.slow
+def test_two_drone_codesign_converges_and_validates_on_the_codesign_flight(tmp_path):
+    """Issue 11: `codesign solve two_drones.yaml` (the design search with its rest start per
+    trial design, then the NLP from its trajectory) reaches Solve_Succeeded; the design
+    re-simulated with 51 dynamic segments per tether and the exact law is within limits and
+    within 5 % of the NLP's cost on the co-design flight, and far better than the initial
+    design (292.5: drone 1 dragged 15 m off its reference). The long flight is not asserted:
+    docs/results/two_drones.md reports where this design leaves its limits there."""
+    from codesign_ocp.models.drone.validation import validate
+
+    out = tmp_path / "run"
+    assert main(["solve", str(TWO), "--out", str(out), "--quiet"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "Solve_Succeeded"
+    v = s["validation"]["codesign"]
+    assert v["segments"] == 51 and v["law"] == "exact" and v["within_limits"]
+    assert abs(v["relative_difference"]) < 0.05
+    _, cfg, _ = parse_options(load_problem(TWO).config["model"]["options"])
+    assert v["cost"] < 0.05 * validate(cfg.initial_design_vector(), cfg)["cost"]
