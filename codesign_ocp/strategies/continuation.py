@@ -451,14 +451,21 @@ def _result(problem: Problem, sol: Solution, stages: list, validate: bool) -> St
         t = time.perf_counter()
         check = dict(hook(dict(sol.design)))
         # a single record, or records keyed by case: the one marked `same_as_nlp` is the
-        # NLP's own case, compared with its objective
-        same = [check] if "cost" in check else [
-            v for v in check.values() if isinstance(v, dict) and v.get("same_as_nlp")
+        # NLP's own case, compared with its objective; one marked `nlp_scenario` is compared
+        # with that scenario's cost terms (an NLP of several scenarios)
+        records = [check] if "cost" in check else [
+            v for v in check.values() if isinstance(v, dict)
         ]  # fmt: skip
-        for rec in same:
-            rec.setdefault("nlp_objective", sol.objective)
-            if isinstance(rec.get("cost"), float) and sol.objective:
-                rec["relative_difference"] = (rec["cost"] - sol.objective) / abs(sol.objective)
+        for rec in records:
+            if rec.get("nlp_scenario") in sol.objective_terms:
+                nlp_cost = sum(sol.objective_terms[rec["nlp_scenario"]].values())
+            elif rec is check or rec.get("same_as_nlp"):
+                nlp_cost = sol.objective
+            else:
+                continue
+            rec.setdefault("nlp_objective", nlp_cost)
+            if isinstance(rec.get("cost"), float) and nlp_cost:
+                rec["relative_difference"] = (rec["cost"] - nlp_cost) / abs(nlp_cost)
         if "cost" in check:
             check["time_s"] = time.perf_counter() - t
     return ContinuationResult(

@@ -11,7 +11,9 @@
 - ``nlp``: ``tether`` (quasi_static | dynamic), ``segments``, ``N``, ``sharpness``, ``stops``,
   ``per_station`` (one design per station instead of one shared design), ``clearance_margin``
   (the NLP keeps this much more ground clearance than the limit, 0.5 m), ``search_segments``
-  (of the single-shooting search's chain, 10), ``search_ftol`` (SLSQP's tolerance there, 1e-5).
+  (of the single-shooting search's chain, 10), ``search_ftol`` (SLSQP's tolerance there, 1e-5),
+  ``flights`` (the flights co-designed over as scenarios sharing the design: a list of names,
+  each mean cost weighted 1, or a mapping name: weight; ``[codesign]``).
 - ``validation``: ``segments`` (51), ``N`` (output intervals of the simulation), ``flight``
   (the flight of ``mode: validation``: ``long`` or ``codesign``).
 - ``quad``, ``tether``, ``station``, ``controller``, ``weights``: the physical constants, by the
@@ -61,7 +63,7 @@ _TOP = {
 }  # fmt: skip
 _NLP = {
     "tether", "segments", "N", "sharpness", "stops", "per_station", "clearance_margin",
-    "search_segments", "search_ftol", "pulley_inertia",
+    "search_segments", "search_ftol", "pulley_inertia", "flights",
 }  # fmt: skip
 _VAL = {"segments", "N", "flight"}
 _CONF = {"base", "drones", "station_mass"}
@@ -216,6 +218,14 @@ def parse_options(options: dict | None) -> tuple[str, DroneProblemConfig, dict]:
     for key in ("stops", "per_station", "pulley_inertia"):
         if key in nlp and not isinstance(nlp[key], bool):
             raise ProblemError(f"{w}.nlp.{key}: true or false, got {nlp[key]!r}")
+    nlp_flights = nlp.get("flights", ["codesign"])
+    if isinstance(nlp_flights, list) and all(isinstance(f, str) for f in nlp_flights):
+        nlp_flights = dict.fromkeys(nlp_flights, 1.0)
+    if not isinstance(nlp_flights, dict):
+        raise ProblemError(
+            f"{w}.nlp.flights: a list of flight names or a mapping flight: weight, "
+            f"got {nlp_flights!r}"
+        )
     try:
         cfg = DroneProblemConfig(
             params=params,
@@ -233,6 +243,7 @@ def parse_options(options: dict | None) -> tuple[str, DroneProblemConfig, dict]:
             search_segments=nlp.get("search_segments", 10),
             search_ftol=nlp.get("search_ftol", 1e-5),
             pulley_inertia=nlp.get("pulley_inertia", False),
+            nlp_flights=nlp_flights,
         )
     except ValueError as e:
         msg = str(e)

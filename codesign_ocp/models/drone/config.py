@@ -58,6 +58,10 @@ class DroneProblemConfig:
     #: search converges the rest); below 1e-5 SLSQP meets the simulations' noise (CVODES
     #: rtol 1e-6) and ends in "positive directional derivative for linesearch"
     search_ftol: float = 1e-5
+    #: the flights the NLP (and its search) co-designs over, as scenarios sharing one design,
+    #: with the weight of each flight's mean cost in the objective: the co-design flight alone
+    #: (default), or also the long flight, so that the design holds it by construction
+    nlp_flights: dict[str, float] = field(default_factory=lambda: {"codesign": 1.0})
 
     def __post_init__(self) -> None:
         if self.tether_model not in TETHER_MODELS:
@@ -80,6 +84,14 @@ class DroneProblemConfig:
             if fl.n_drones != p.n_drones:
                 raise ValueError(f"flight: {fl.n_drones} drone references for {p.n_drones} drones")
             fl.check(p.base, p.tether.ground_z, p.station.L_tot)
+        known = self.flights()
+        if "codesign" not in self.nlp_flights:
+            raise ValueError("flights: the co-design flight 'codesign' must be one of them")
+        for name, w in self.nlp_flights.items():
+            if name not in known:
+                raise ValueError(f"flights.{name}: no such flight (flights: {', '.join(known)})")
+            if isinstance(w, bool) or not isinstance(w, int | float) or not w >= 0:
+                raise ValueError(f"flights.{name}: a weight >= 0 is needed, got {w!r}")
 
     def flights(self) -> dict[str, Flight]:
         """The named flights of the configuration: ``codesign`` and ``long``."""
@@ -87,6 +99,21 @@ class DroneProblemConfig:
         if self.long_flight is not None:
             out["long"] = self.long_flight
         return out
+
+    def nlp_flight_grid(self) -> list[tuple[Flight, float, int]]:
+        """(flight, weight of its mean cost, grid intervals N) of each flight of the NLP: the
+        co-design flight on ``N`` intervals, the others at the same step."""
+        fls = self.flights()
+        return [
+            (fls[n], float(w), self.grid_intervals(fls[n])) for n, w in self.nlp_flights.items()
+        ]
+
+    def grid_intervals(self, flight: Flight) -> int:
+        """The NLP's grid intervals over `flight`: ``N`` over the co-design flight, the same
+        step over any other."""
+        if flight.name == "codesign":
+            return int(self.N)
+        return max(1, round(self.N * flight.duration / self.flight.duration))
 
     def tether_part(self):
         """The NLP's tether model."""

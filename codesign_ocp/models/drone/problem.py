@@ -3,8 +3,9 @@ plant xp = [xsmax, r], control xc = [KINT, KPROP, XI, XII] of each station (one 
 by every station, or one per station), the closed loop of `system.ClosedLoop` on the NLP's
 model of the tether, the cost and path limits of SPEC §3.4, and the rest state at the first
 waypoints as boundary constraints of the design (when the design changes, the start stays at
-rest). Every switch is smoothed with one NLP parameter ``sharpness`` (continuation without a
-rebuild). The problem's design search (single shooting) and validation (re-simulation on every
+rest), over each flight of `DroneProblemConfig.nlp_flights` as a scenario sharing the
+design. Every switch is smoothed with one NLP parameter ``sharpness`` (continuation without
+a rebuild). The problem's design search (single shooting) and validation (re-simulation on every
 flight) are in `shooting` and `validation`."""
 
 from __future__ import annotations
@@ -54,11 +55,15 @@ def build_problem(cfg: DroneProblemConfig | None = None, name: str = "tethered_d
     pb.set_dynamics({n: sig["xdot"][i] for i, n in enumerate(loop.state_names)})
     if zs:
         pb.set_algebraic({z: sig["residual"][i] for i, z in enumerate(zs)}, scale=0.1)
-    # cost of SPEC §3.4, (1/T) ∫ ..., three named terms
-    T = cfg.flight.duration
+    # cost of SPEC §3.4, (1/T) ∫ ..., three named terms per flight of the NLP (the co-design
+    # flight's without a suffix); each flight a scenario weighted by its weight (0: a flight
+    # whose limits the design must hold, its cost only reported)
+    flights = cfg.nlp_flight_grid()
     terms = loop.cost_terms(X, sig, R)
-    for i, n in enumerate(COST_TERMS):
-        pb.lagrange(n, terms[i], weight=1 / T)
+    for fl, _, _ in flights:
+        sfx = "" if fl.name == "codesign" else f"_{fl.name}"
+        for i, n in enumerate(COST_TERMS):
+            pb.lagrange(n + sfx, terms[i], weight=1 / fl.duration, scenarios=fl.name)
     for lim in loop.path_limits(X, sig, D):
         if lim.name == "spring_stroke_min" and cfg.stops:
             continue  # the stop springs keep xs >= 0
@@ -74,17 +79,22 @@ def build_problem(cfg: DroneProblemConfig | None = None, name: str = "tethered_d
     # initial state: the loop at rest at the first waypoints, for any design
     x0s = ca.vertcat(*[pb.initial(n) for n in loop.state_names])
     z0s = ca.vertcat(*[pb.initial(n) for n in loop.unknown_names]) if zs else Z
-    ref0 = np.hstack([np.r_[w, 0, 0, 0] for w in cfg.flight.start()])
-    rest = loop.rest_residual(x0s, z0s, D, ca.DM(ref0), algebraic=False)
-    pb.boundary_constraint("rest_at_start", rest, lb=0.0, ub=0.0, scale=1.0)
-    fl = cfg.flight
-    data = {
-        n: (lambda t, j=j: fl.sample(np.asarray(t, float))[:, j])
-        for j, n in enumerate(ref_names(p.n_drones))
-    }
-    pb.scenario(
-        fl.name, tf=fl.tf, t0=fl.t0, N=cfg.N, data=data, initial=dict.fromkeys(at_rest(loop), 0.0)
-    )
+    # (one constraint per distinct start: the flights of both shipped files start alike)
+    starts: dict[bytes, list[str]] = {}
+    for fl, _, _ in flights:
+        starts.setdefault(fl.start().tobytes(), []).append(fl.name)
+    for i, names in enumerate(starts.values()):
+        ref0 = np.hstack([np.r_[w, 0, 0, 0] for w in cfg.flights()[names[0]].start()])
+        rest = loop.rest_residual(x0s, z0s, D, ca.DM(ref0), algebraic=False)
+        pb.boundary_constraint("rest_at_start" + ("" if i == 0 else f"_{names[0]}"), rest,
+                               lb=0.0, ub=0.0, scale=1.0, scenarios=names)  # fmt: skip
+    for fl, weight, n_grid in flights:
+        data = {
+            n: (lambda t, j=j, fl=fl: fl.sample(np.asarray(t, float))[:, j])
+            for j, n in enumerate(ref_names(p.n_drones))
+        }
+        pb.scenario(fl.name, tf=fl.tf, t0=fl.t0, N=n_grid, data=data, weight=weight,
+                    initial=dict.fromkeys(at_rest(loop), 0.0))  # fmt: skip
     pb.drone_config = cfg  # for tools: validation, figures
     pb.extend(validation=lambda design: validation_record(cfg, design))
     pb.extend(design_search=lambda parameters: shooting_search(cfg, parameters))

@@ -18,6 +18,7 @@ from scipy.optimize import minimize
 
 from . import station, tether
 from .config import DroneProblemConfig, rest_state
+from .flights import Flight
 from .simulation import simulate
 from .station import DESIGN_NAMES
 from .tether_parts import TetherAtRest
@@ -39,15 +40,20 @@ def design_vector(design, names=DESIGN_NAMES, tol: float = 1e-6) -> np.ndarray:
 
 
 def closed_loop_trajectory(
-    cfg: DroneProblemConfig, design: np.ndarray, sharpness: float, dt: float = 0.02
+    cfg: DroneProblemConfig,
+    design: np.ndarray,
+    sharpness: float,
+    dt: float = 0.02,
+    flight: Flight | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The NLP model's closed loop on a grid of `dt` (the NLP's guess at a searched design):
+    """The NLP model's closed loop over `flight` (default: the co-design flight) on a grid of
+    `dt` (the NLP's guess at a searched design):
     (t, X (nx, nt), Z (nz, nt)); RuntimeError if the simulation stops early. The NLP's own
     DAE by IDAS (its defects and residuals then vanish at the start but for the scheme's
     error); if that fails, the search's model by CVODES, the tethers' unknowns (H, V0 of the
     NLP's chain, Lg = 0: in the air) taken along."""
     d = design_vector(design, cfg.design_names())
-    fl, loop = cfg.flight, cfg.nlp_loop(sharpness)
+    fl, loop = flight or cfg.flight, cfg.nlp_loop(sharpness)
     res = simulate(loop, d, fl, fl.grid(dt), rtol=1e-7, atol=1e-8)
     if res.completed:
         return res.t, res.x.T, res.z.T
@@ -92,7 +98,7 @@ class StagedResult:
 
 class ShootingObjective:
     """J(design), the sampled path constraints and their gradients, of the NLP model by
-    CVODES with forward sensitivities.
+    CVODES with forward sensitivities, over `flight` (default: the co-design flight).
 
     The path limits of the NLP (`ClosedLoop.path_limits`: tensions, spring stroke, unwound
     length, ground clearance) sampled every `sample_dt` seconds (default: at the NLP's grid
@@ -110,12 +116,13 @@ class ShootingObjective:
         failure_cost: float = 1e3,
         max_num_steps: int = 2000,
         sample_dt: float | None = None,
+        flight: Flight | None = None,
     ) -> None:
         self.cfg = cfg
         self.names = cfg.design_names()
         k = float(sharpness or cfg.sharpness)
         loop = cfg.search_loop(k)
-        fl = cfg.flight
+        fl = flight or cfg.flight
         fn = loop.functions
         t, x, z = ca.SX.sym("t"), ca.SX.sym("x", loop.nx), ca.SX.sym("z", loop.nz)
         dsym = ca.SX.sym("d", len(self.names))
@@ -132,7 +139,11 @@ class ShootingObjective:
             "verbose": False,
             "show_eval_warnings": False,
         }
-        n_out = cfg.N if sample_dt is None else max(1, int(round(fl.duration / sample_dt)))
+        n_out = (
+            cfg.grid_intervals(fl)
+            if sample_dt is None
+            else max(1, int(round(fl.duration / sample_dt)))
+        )
         self.t_samples = fl.t0 + fl.duration * np.arange(1, n_out + 1) / n_out
         F = ca.integrator(
             "shoot", "idas" if loop.nz else "cvodes", dae, fl.t0, list(self.t_samples), opts
@@ -200,6 +211,58 @@ class ShootingObjective:
         return J, g
 
 
+class FlightsObjective:
+    """The weighted sum of each flight's mean cost and every flight's sampled limits: the
+    search over the NLP's flights (`DroneProblemConfig.nlp_flights`), one `ShootingObjective`
+    per flight, with the same interface (a design that fails on any flight fails)."""
+
+    def __init__(self, cfg: DroneProblemConfig, sharpness: float | None = None) -> None:
+        self.cfg, self.names = cfg, cfg.design_names()
+        grid = cfg.nlp_flight_grid()
+        self.parts = [ShootingObjective(cfg, sharpness, flight=fl) for fl, _, _ in grid]
+        self.weights = [w for _, w, _ in grid]
+        self.n_margins = sum(o.n_margins for o in self.parts)
+        self.failure_cost = self.parts[0].failure_cost
+        self.evaluations = 0
+        self.failures = 0
+        self.history: list[tuple[np.ndarray, float, bool]] = []
+        self._last: tuple[np.ndarray, tuple] | None = None
+
+    def evaluate(self, d: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """(J, dJ/dd, margins >= 0, d margins/dd) at design `d` (memoized on the last d)."""
+        d = np.asarray(d, float).ravel()
+        if self._last is not None and np.array_equal(self._last[0], d):
+            return self._last[1]
+        self.evaluations += 1
+        fails = sum(o.failures for o in self.parts)
+        vals = [o.evaluate(d) for o in self.parts]
+        ok = sum(o.failures for o in self.parts) == fails
+        if ok:
+            J = sum(w * v[0] for w, v in zip(self.weights, vals))
+            g = sum(w * v[1] for w, v in zip(self.weights, vals))
+            c = np.concatenate([v[2] for v in vals])
+            dc = np.vstack([v[3] for v in vals])
+        else:
+            self.failures += 1
+            n, nm = len(self.names), self.n_margins
+            J, g, c, dc = self.failure_cost, np.zeros(n), -np.ones(nm), np.zeros((nm, n))
+        self.history.append((d.copy(), J, bool(ok and np.all(c >= -1e-6))))
+        self._last = (d.copy(), (J, g, c, dc))
+        return J, g, c, dc
+
+    def __call__(self, d: np.ndarray) -> tuple[float, np.ndarray]:
+        J, g, _, _ = self.evaluate(d)
+        return J, g
+
+
+def search_objective(cfg: DroneProblemConfig, sharpness: float | None = None):
+    """The single shooting's objective over the NLP's flights: `ShootingObjective` of the
+    co-design flight alone, or `FlightsObjective` of several."""
+    if list(cfg.nlp_flights) == ["codesign"] and cfg.nlp_flights["codesign"] == 1:
+        return ShootingObjective(cfg, sharpness)
+    return FlightsObjective(cfg, sharpness)
+
+
 def single_shooting(
     cfg: DroneProblemConfig | None = None,
     sharpness: float | None = None,
@@ -214,7 +277,7 @@ def single_shooting(
     threshold order and the sampled path constraints (`ShootingObjective`)."""
     cfg = cfg or DroneProblemConfig()
     t = time.perf_counter()
-    obj = objective or ShootingObjective(cfg, sharpness)
+    obj = objective or search_objective(cfg, sharpness)
     names = obj.names
     free = tuple(names) if free is None else tuple(free)
     n0, f0 = obj.evaluations, obj.failures
@@ -293,7 +356,7 @@ def sequential_design(
     XI, XII at their initial values, then the control parameters for that plant."""
     cfg = cfg or DroneProblemConfig()
     t = time.perf_counter()
-    obj = ShootingObjective(cfg, sharpness)
+    obj = search_objective(cfg, sharpness)
     plant_names = tuple(n for n in obj.names if base_name(n) in station.XP_NAMES)
     ctrl_names = tuple(n for n in obj.names if base_name(n) in station.XC_NAMES)
     plant = single_shooting(cfg, free=plant_names, objective=obj)
@@ -327,11 +390,14 @@ def shooting_search(cfg: DroneProblemConfig, parameters: dict) -> dict:
         time_solve_s=res.time_s,
         time_build_s=0.0,
     )
-    t, X, Z = closed_loop_trajectory(cfg, d, k)
-    traj = dict(zip(loop.state_names, X)) | dict(zip(loop.unknown_names, Z))
+    guess = {}
+    for fl, _, _ in cfg.nlp_flight_grid():  # each flight of the NLP: its own trajectory
+        t, X, Z = closed_loop_trajectory(cfg, d, k, flight=fl)
+        traj = dict(zip(loop.state_names, X)) | dict(zip(loop.unknown_names, Z))
+        guess[fl.name] = {n: (t, v) for n, v in traj.items()}
     return {
         "design": res.design,
         "x0": dict(zip(loop.state_names, map(float, x0))),
         "stage": stage,
-        "guess": {cfg.flight.name: {n: (t, v) for n, v in traj.items()}},
+        "guess": guess,
     }

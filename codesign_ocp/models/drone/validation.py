@@ -73,10 +73,12 @@ def summary_entry(v: dict) -> dict:
 
 def validation_record(cfg: DroneProblemConfig, design: dict, segments: int | None = None) -> dict:
     """The design re-simulated with the validation model and the exact law on every
-    flight of the configuration, keyed by flight name (JSON). The co-design flight's record
-    is marked ``same_as_nlp`` (the strategy compares it with the NLP's objective)."""
+    flight of the configuration, keyed by flight name (JSON). The record of each flight the
+    NLP co-designs over is marked ``nlp_scenario`` (the strategy compares it with that
+    scenario's cost in the NLP)."""
     out = {k: summary_entry(v) for k, v in validate_flights(design, cfg, segments).items()}
-    out["codesign"]["same_as_nlp"] = True
+    for name in cfg.nlp_flights:
+        out[name]["nlp_scenario"] = name
     return out
 
 
