@@ -50,6 +50,9 @@ BEFORE = "fdcc2ae"  # the drone code before issue 10
 #: is ground.yaml without the ground-clearance limit (SPEC §3.4 added it after `before`): the
 #: same problem as `before`, to compare the validated result of the new NLP with the old one
 VARIANTS = {
+    # above_ground.yaml co-designed over both flights as two scenarios sharing the design
+    # (issue 10: its 60 s co-design runs the tether onto the ground on the 200 s flight)
+    "above_ground_two_flights": ("above_ground", ["model.options.nlp.flights=[codesign, long]"]),
     "ground_as_before": (
         "ground",
         ["model.options.tether.clearance_radius=1000", "model.options.nlp.clearance_margin=0"],

@@ -147,3 +147,28 @@ def test_sixty_second_fixed_design_nlp_converges_with_spral():
     assert sol.iterations <= 15
     sim = simulate(spec.problem, spec.problem.scenarios[0], parameters=k, rtol=1e-8, atol=1e-9)
     assert sol.objective == pytest.approx(sim.objective, rel=5e-3)
+
+
+@pytest.mark.slow
+def test_above_ground_search_over_both_flights_holds_both():
+    """Issue 10: above_ground.yaml's design searched over the co-design flight alone runs the
+    tether onto the ground on the 200 s flight; searched over both flights as scenarios
+    sharing the design (``nlp.flights: [codesign, long]``), it holds every limit on both,
+    re-simulated with 51 dynamic segments and the exact law, and beats the initial design on
+    the co-design flight."""
+    from codesign_ocp.io.loader import load_problem
+    from codesign_ocp.models.drone.component import parse_options
+    from codesign_ocp.models.drone.validation import validate, validate_flights
+
+    above = ROOT / "problems" / "tethered_drone" / "above_ground.yaml"
+    configs = []
+    for sets in ([], ["model.options.nlp.flights=[codesign, long]"]):
+        _, cfg, _ = parse_options(load_problem(above, sets).config["model"]["options"])
+        configs.append(cfg)
+    one, both = (validate_flights(single_shooting(c).design, c) for c in configs)
+    assert one["codesign"]["within_limits"] and not one["long"]["within_limits"]
+    assert not one["long"]["limits"]["ground_clearance"]["ok"]
+    assert both["codesign"]["within_limits"], both["codesign"]["limits"]
+    assert both["long"]["within_limits"], both["long"]["limits"]
+    initial = validate(configs[1].design.vector, configs[1])
+    assert both["codesign"]["cost"] < initial["cost"]
