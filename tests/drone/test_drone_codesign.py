@@ -58,10 +58,15 @@ def test_shooting_constraint_gradient_matches_finite_differences():
     assert np.allclose(dc[:, 3], fd, atol=1e-3 * np.abs(fd).max())
 
 
-def test_shooting_marks_a_failed_simulation():
+def test_shooting_marks_a_failed_simulation(capsys):
+    """A failed simulation is counted with one line saying why, and prints nothing (CasADi
+    printed ~10 lines of SUNDIALS' warning and the call's inputs for each)."""
     obj = ShootingObjective(DroneProblemConfig(flight=LEG, N=50), max_num_steps=5)
     J, g = obj(DroneProblemConfig().design.vector)
     assert J == obj.failure_cost and not g.any() and obj.failures == 1
+    assert capsys.readouterr().err == ""
+    (why,) = obj.failure_messages
+    assert why.startswith("IDA_TOO_MUCH_WORK") or why.startswith("CV_TOO_MUCH_WORK"), why
 
 
 def test_sequential_and_codesign_by_shooting_on_the_first_leg():
@@ -172,3 +177,28 @@ def test_sixty_second_fixed_design_nlp_converges_with_spral():
     assert sol.iterations <= 15
     sim = simulate(spec.problem, spec.problem.scenarios[0], parameters=k, rtol=1e-8, atol=1e-9)
     assert sol.objective == pytest.approx(sim.objective, rel=5e-3)
+
+
+@pytest.mark.slow
+def test_above_ground_search_over_both_flights_holds_both():
+    """Issue 10: above_ground.yaml's design searched over the co-design flight alone runs the
+    tether onto the ground on the 200 s flight; searched over both flights as scenarios
+    sharing the design (``nlp.flights: [codesign, long]``), it holds every limit on both,
+    re-simulated with 51 dynamic segments and the exact law, and beats the initial design on
+    the co-design flight."""
+    from codesign_ocp.io.loader import load_problem
+    from codesign_ocp.models.drone.component import parse_options
+    from codesign_ocp.models.drone.validation import validate, validate_flights
+
+    above = ROOT / "problems" / "tethered_drone" / "above_ground.yaml"
+    configs = []
+    for sets in ([], ["model.options.nlp.flights=[codesign, long]"]):
+        _, cfg, _ = parse_options(load_problem(above, sets).config["model"]["options"])
+        configs.append(cfg)
+    one, both = (validate_flights(single_shooting(c).design, c) for c in configs)
+    assert one["codesign"]["within_limits"] and not one["long"]["within_limits"]
+    assert not one["long"]["limits"]["ground_clearance"]["ok"]
+    assert both["codesign"]["within_limits"], both["codesign"]["limits"]
+    assert both["long"]["within_limits"], both["long"]["limits"]
+    initial = validate(configs[1].design.vector, configs[1])
+    assert both["codesign"]["cost"] < initial["cost"]

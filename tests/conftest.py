@@ -1,0 +1,11 @@
+"""Test session set-up shared by every directory."""
+
+import signal
+
+
+def pytest_configure(config):
+    """A shell starts background jobs with Ctrl-C ignored (SIG_IGN), which Python then leaves
+    alone: the interrupt tests, which press Ctrl-C on this process, would see nothing happen.
+    The suite runs as from a terminal, wherever it is started."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
