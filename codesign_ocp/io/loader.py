@@ -74,7 +74,7 @@ class ProblemSpec:
 
 
 # ---- reading YAML with lines ----------------------------------------------------------------
-class YamlLoader(yaml.SafeLoader):
+class YamlLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # libyaml's: 3x faster
     """SafeLoader that also reads YAML 1.2 floats such as 1e-8 (YAML 1.1 makes them strings)."""
 
 

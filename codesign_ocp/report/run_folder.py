@@ -92,7 +92,9 @@ def read_json(path: Path) -> dict:
 def write_config(folder: Path, config: Mapping[str, Any], command: Sequence[str]) -> None:
     """The resolved configuration, headed by the command line that used it."""
     head = "# resolved by: codesign " + " ".join(command) + "\n"
-    write_text(folder / CONFIG, head + yaml.safe_dump(jsonable(config), sort_keys=False))
+    dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's where there is one
+    text = yaml.dump(jsonable(config), Dumper=dumper, sort_keys=False)
+    write_text(folder / CONFIG, head + text)
 
 
 # ---- trajectories -----------------------------------------------------------------------------
