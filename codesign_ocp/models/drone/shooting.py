@@ -99,7 +99,47 @@ class StagedResult:
     time_s: float = 0.0
 
 
-class ShootingObjective:
+class _Evaluations:
+    """A search objective's evaluations: memoized on the last design, counted, with their
+    history (design, cost, whether every sampled limit held) and a failure's stand-in (the
+    failure cost, zero gradient, every margin -1). Subclasses give `_simulate(d)`: (J, dJ/dd,
+    margins, d margins/dd), or None when the simulation failed."""
+
+    names: list[str]
+
+    def _record(self, n_margins: int, failure_cost: float) -> None:
+        self.n_margins, self.failure_cost = n_margins, failure_cost
+        self.evaluations = 0
+        self.failures = 0
+        self.history: list[tuple[np.ndarray, float, bool]] = []
+        self._last: tuple[np.ndarray, tuple] | None = None
+
+    def _simulate(self, d: np.ndarray) -> tuple | None:
+        raise NotImplementedError
+
+    def evaluate(self, d: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """(J, dJ/dd, margins >= 0, d margins/dd) at design `d` (memoized on the last d)."""
+        d = np.asarray(d, float).ravel()
+        if self._last is not None and np.array_equal(self._last[0], d):
+            return self._last[1]
+        self.evaluations += 1
+        out = self._simulate(d)
+        ok = out is not None
+        if not ok:
+            self.failures += 1
+            n, nm = len(self.names), self.n_margins
+            out = (self.failure_cost, np.zeros(n), -np.ones(nm), np.zeros((nm, n)))
+        J, g, c, dc = out
+        self.history.append((d.copy(), J, bool(ok and np.all(c >= -1e-6))))
+        self._last = (d.copy(), (J, g, c, dc))
+        return J, g, c, dc
+
+    def __call__(self, d: np.ndarray) -> tuple[float, np.ndarray]:
+        J, g, _, _ = self.evaluate(d)
+        return J, g
+
+
+class ShootingObjective(_Evaluations):
     """J(design), the sampled path constraints and their gradients, of the NLP model by
     CVODES with forward sensitivities, over `flight` (default: the co-design flight).
 
@@ -183,14 +223,9 @@ class ShootingObjective:
         unknown, _, _ = loop.rest_roles
         xr, zr = loop.rest_state(cfg.initial_design_vector(), fl.start())
         self.u0 = self._rest_last = np.r_[xr[unknown], zr]  # the initial design's rest state
-        self.n_margins = int(margins.numel())
-        self.failure_cost = float(failure_cost)
-        self.evaluations = 0
-        self.failures = 0
+        self._record(int(margins.numel()), float(failure_cost))
         #: why each failed simulation failed (one line each)
         self.failure_messages: list[str] = []
-        self.history: list[tuple[np.ndarray, float, bool]] = []
-        self._last: tuple[np.ndarray, tuple] | None = None
 
     def rest_start(self, d: np.ndarray) -> np.ndarray:
         """The rest state's unknowns at design `d` (`ClosedLoop.rest_state`, from the
@@ -208,37 +243,22 @@ class ShootingObjective:
         self._rest_last = np.r_[xr[unknown], zr]
         return self._rest_last
 
-    def evaluate(self, d: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-        """(J, dJ/dd, margins >= 0, d margins/dd) at design `d` (memoized on the last d)."""
-        d = np.asarray(d, float).ravel()
-        if self._last is not None and np.array_equal(self._last[0], d):
-            return self._last[1]
-        self.evaluations += 1
+    def _simulate(self, d: np.ndarray) -> tuple | None:
         error = None
         with kept_messages() as said:  # CasADi's ~10 lines per failure: one, kept below
             try:
                 vals = [np.array(v) for v in self.fun(d, self.rest_start(d))]
                 J, g, c, dc = vals[0].item(), vals[1].ravel(), vals[2].ravel(), vals[3]
-                ok = np.isfinite(J) and all(np.all(np.isfinite(v)) for v in (g, c, dc))
+                if np.isfinite(J) and all(np.all(np.isfinite(v)) for v in (g, c, dc)):
+                    return J, g, c, dc
             except RuntimeError as e:
-                ok, error = False, e
-        if not ok:
-            self.failures += 1
-            why = reason(said, error) if error is not None else "a cost or gradient not finite"
-            self.failure_messages.append(why)
-            n, nm = len(self.names), self.n_margins
-            J, g, c, dc = self.failure_cost, np.zeros(n), -np.ones(nm), np.zeros((nm, n))
-        # (design, cost, whether the simulation held every sampled limit)
-        self.history.append((d.copy(), J, bool(ok and np.all(c >= -1e-6))))
-        self._last = (d.copy(), (J, g, c, dc))
-        return J, g, c, dc
-
-    def __call__(self, d: np.ndarray) -> tuple[float, np.ndarray]:
-        J, g, _, _ = self.evaluate(d)
-        return J, g
+                error = e
+        why = reason(said, error) if error is not None else "a cost or gradient not finite"
+        self.failure_messages.append(why)
+        return None
 
 
-class FlightsObjective:
+class FlightsObjective(_Evaluations):
     """The weighted sum of each flight's mean cost and every flight's sampled limits: the
     search over the NLP's flights (`DroneProblemConfig.nlp_flights`), one `ShootingObjective`
     per flight, with the same interface (a design that fails on any flight fails)."""
@@ -248,42 +268,20 @@ class FlightsObjective:
         grid = cfg.nlp_flight_grid()
         self.parts = [ShootingObjective(cfg, sharpness, flight=fl) for fl, _, _ in grid]
         self.weights = [w for _, w, _ in grid]
-        self.n_margins = sum(o.n_margins for o in self.parts)
-        self.failure_cost = self.parts[0].failure_cost
-        self.evaluations = 0
-        self.failures = 0
-        self.history: list[tuple[np.ndarray, float, bool]] = []
-        self._last: tuple[np.ndarray, tuple] | None = None
+        self._record(sum(o.n_margins for o in self.parts), self.parts[0].failure_cost)
 
     @property
     def failure_messages(self) -> list[str]:
         return [m for o in self.parts for m in o.failure_messages]
 
-    def evaluate(self, d: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-        """(J, dJ/dd, margins >= 0, d margins/dd) at design `d` (memoized on the last d)."""
-        d = np.asarray(d, float).ravel()
-        if self._last is not None and np.array_equal(self._last[0], d):
-            return self._last[1]
-        self.evaluations += 1
+    def _simulate(self, d: np.ndarray) -> tuple | None:
         fails = sum(o.failures for o in self.parts)
         vals = [o.evaluate(d) for o in self.parts]
-        ok = sum(o.failures for o in self.parts) == fails
-        if ok:
-            J = sum(w * v[0] for w, v in zip(self.weights, vals))
-            g = sum(w * v[1] for w, v in zip(self.weights, vals))
-            c = np.concatenate([v[2] for v in vals])
-            dc = np.vstack([v[3] for v in vals])
-        else:
-            self.failures += 1
-            n, nm = len(self.names), self.n_margins
-            J, g, c, dc = self.failure_cost, np.zeros(n), -np.ones(nm), np.zeros((nm, n))
-        self.history.append((d.copy(), J, bool(ok and np.all(c >= -1e-6))))
-        self._last = (d.copy(), (J, g, c, dc))
-        return J, g, c, dc
-
-    def __call__(self, d: np.ndarray) -> tuple[float, np.ndarray]:
-        J, g, _, _ = self.evaluate(d)
-        return J, g
+        if sum(o.failures for o in self.parts) != fails:
+            return None
+        J = sum(w * v[0] for w, v in zip(self.weights, vals))
+        g = sum(w * v[1] for w, v in zip(self.weights, vals))
+        return J, g, np.concatenate([v[2] for v in vals]), np.vstack([v[3] for v in vals])
 
 
 def search_objective(cfg: DroneProblemConfig, sharpness: float | None = None):
