@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import re
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -295,11 +296,7 @@ def search_objective(cfg: DroneProblemConfig, sharpness: float | None = None):
 def _counted(messages: list[str]) -> dict[str, int]:
     """How often each reason of a failed simulation occurred (the time in SUNDIALS' message,
     `At t = 51.562`, left out so that the same failure at other times counts together)."""
-    out: dict[str, int] = {}
-    for m in messages:
-        key = re.sub(r"t = [-+0-9.eE]+", "t = …", m)
-        out[key] = out.get(key, 0) + 1
-    return out
+    return dict(Counter(re.sub(r"t = [-+0-9.eE]+", "t = …", m) for m in messages))
 
 
 class _SearchStopped(Exception):
