@@ -103,7 +103,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     run folder."""
     from .report.progress import ProgressLine
     from .stopping import TERMINATED, counting_sigint
-    from .strategies.isolated import run_isolated
+    from .strategies.isolated import ChildCrashed, run_isolated
 
     spec = load_spec(args.file, args.set)
     strategy, options = strategy_of(spec, args.strategy)
@@ -116,33 +116,48 @@ def cmd_solve(args: argparse.Namespace) -> int:
         if progress is not None:
             progress.message(f"{spec.problem.name}: building the NLP and solving ({strategy})")
         nlp = build_nlp(spec)
-        run = run_isolated(
-            strategy,
-            spec.problem,
-            spec.transcription,
-            solver_options(spec),
-            spec.time_limit_s,
-            nlp=nlp,
-            log_path=tmp / rf.IPOPT_LOG,
-            progress=progress,
-            **options,
-        )
-        if run.result is None:
-            if run.stopped == TERMINATED:
-                raise Terminated
-            raise Stopped(f"{PROGRAM}: {run.stopped} before there was a result; nothing written")
-        result = run.result
-        with counting_sigint(sigterm=True):  # Ctrl-C, SIGTERM now: written all the same
-            summary = rf.write_solve_folder(
-                tmp,
-                result,
-                spec.config,
-                args.argv,
-                result.interrupted,
-                run.iterates,
-                {"file": str(spec.path)},
-                staged=False,
+        try:
+            run = run_isolated(
+                strategy,
+                spec.problem,
+                spec.transcription,
+                solver_options(spec),
+                spec.time_limit_s,
+                nlp=nlp,
+                log_path=tmp / rf.IPOPT_LOG,
+                progress=progress,
+                **options,
             )
+        except ChildCrashed as e:  # nothing to keep but the log: written with the configuration
+            rf.write_crash_folder(
+                tmp, spec.problem.name, strategy, str(e), spec.config, args.argv,
+                {"file": str(spec.path)},
+            )  # fmt: skip
+            crash = e
+        else:
+            crash = None
+            if run.result is None:
+                if run.stopped == TERMINATED:
+                    raise Terminated
+                raise Stopped(
+                    f"{PROGRAM}: {run.stopped} before there was a result; nothing written"
+                )
+            with counting_sigint(sigterm=True):  # Ctrl-C, SIGTERM now: written all the same
+                summary = rf.write_solve_folder(
+                    tmp,
+                    run.result,
+                    spec.config,
+                    args.argv,
+                    run.result.interrupted,
+                    run.iterates,
+                    {"file": str(spec.path)},
+                    staged=False,
+                )
+    if crash is not None:
+        raise RunFailed(
+            f"{PROGRAM}: {spec.problem.name}: {crash}, with no IPOPT iterate of the full "
+            f"problem to keep; IPOPT's log and the configuration written to {out}"
+        )
     print_solve_summary(args, summary, out)
     if run.stopped == TERMINATED:
         return EXIT_TERMINATED

@@ -213,6 +213,37 @@ def write_solve_folder(
     return summary
 
 
+def write_crash_folder(
+    folder: Path,
+    problem: str,
+    strategy: str,
+    how: str,
+    config: Mapping[str, Any] | None,
+    command: Sequence[str],
+    extra: Mapping[str, Any] | None = None,
+) -> dict:
+    """What a solve whose process crashed before any IPOPT iterate leaves (the caller's
+    staged folder already holds IPOPT's log): summary.json saying so, and the configuration;
+    returns the summary."""
+    summary = {
+        "problem": problem,
+        "strategy": strategy,
+        "status": how,
+        "success": False,
+        "interrupted": False,
+        "crashed": True,
+        "objective": None,
+        "design": None,
+        "versions": versions(),
+        "command": list(command),
+        **(extra or {}),
+    }
+    write_json(folder / SUMMARY, summary)
+    if config is not None:
+        write_config(folder, config, command)
+    return summary
+
+
 def write_mesh(folder: Path, sol: Solution) -> None:
     """mesh.json: each scenario's grid (the final mesh of a refinement)."""
     grids = {n: {"N": len(tr.t) - 1, "t": np.asarray(tr.t)} for n, tr in sol.scenarios.items()}

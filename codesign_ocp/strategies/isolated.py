@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import CodesignError
+from ..errors import CodesignError, RunFailed
 from ..nlp import TranscribedNLP
 from ..problem import Problem
 from ..solution import Solution
@@ -53,6 +53,41 @@ _POLL_S = 0.05
 
 class ChildFailed(CodesignError):
     """The child process died without a result (killed from outside, out of memory, a crash)."""
+
+
+class ChildCrashed(RunFailed):
+    """The child process ended on its own without a result and without an IPOPT iterate to
+    keep (a segmentation fault in IPOPT's linear solver, say): `how` says how it ended,
+    `after_s` when."""
+
+    def __init__(self, how: str, after_s: float) -> None:
+        super().__init__(f"the solve's process {how} after {after_s:.1f} s")
+        self.how, self.after_s = how, after_s
+
+
+#: what a signal that ends a process on its own means, for the one-line report of a crash
+_SIGNAL_MEANING = {
+    signal.SIGSEGV: "segmentation fault",
+    signal.SIGBUS: "bus error",
+    signal.SIGABRT: "aborted",
+    signal.SIGFPE: "floating-point exception",
+    signal.SIGILL: "illegal instruction",
+    signal.SIGKILL: "killed: out of memory, or from outside",
+}
+
+
+def exit_description(status: int) -> str:
+    """How a process ended, from its `os.waitpid` status, in words ("crashed (SIGSEGV:
+    segmentation fault)", "exited with code 1")."""
+    if os.WIFSIGNALED(status):
+        sig = os.WTERMSIG(status)
+        try:
+            name = signal.Signals(sig).name
+        except ValueError:
+            name = f"signal {sig}"
+        meaning = _SIGNAL_MEANING.get(sig)
+        return f"crashed ({name}: {meaning})" if meaning else f"ended by {name}"
+    return f"exited with code {os.WEXITSTATUS(status)}"
 
 
 @dataclass
@@ -190,16 +225,17 @@ def run_in_child(
     grace_s: float = GRACE_S,
     meanwhile: Callable[[], AbstractContextManager] | None = None,
     wind_up_s: float = WIND_UP_S,
-) -> tuple[tuple | None, tuple | None, str | None]:
+) -> tuple[tuple | None, tuple | None, str | None, str | None]:
     """Run `job()` in a forked child; returns (the child's message or None if it was killed or
-    died, the last iterate of `nlp`'s size or None, the stop reason or None). `meanwhile()`: a
-    context the parent holds while the child runs (entered after the fork, so that no thread
-    of the parent is forked). A child that does not answer a stop request within `grace_s`
-    is killed; one that has seen it (`STOP.check` in the child), or has sent no IPOPT iterate
-    yet (a kill would leave nothing), within `wind_up_s` (10 s at most after a SIGTERM); a
-    second Ctrl-C or SIGTERM kills it at once. A plain
-    `os.fork`, not multiprocessing: it also works from a
-    daemonic process (a worker of a pool, of a study engine).
+    died, the last iterate of `nlp`'s size or None, the stop reason or None, how the child
+    ended when it died on its own without a message (a crash: `exit_description`) or None).
+    `meanwhile()`: a context the parent holds while the child runs (entered after the fork, so
+    that no thread of the parent is forked). A child that does not answer a stop request
+    within `grace_s` is killed; one that has seen it (`STOP.check` in the child), or has sent
+    no IPOPT iterate yet (a kill would leave nothing), within `wind_up_s` (10 s at most after
+    a SIGTERM); a second Ctrl-C or SIGTERM kills it at once. A plain `os.fork`, not
+    multiprocessing: it also works from a daemonic process (a worker of a pool, of a study
+    engine).
 
     The message is ("ok", value) or ("error", exception or None, traceback text)."""
     ctx = mp.get_context("fork")  # shared memory that a fork shares
@@ -246,7 +282,7 @@ def run_in_child(
                             break  # stuck (inside a factorization, say): killed below
             if not ended:
                 os.kill(pid, signal.SIGKILL)
-            os.waitpid(pid, 0)
+            _, status = os.waitpid(pid, 0)
             if reason is None and sigint.terminated:  # came as the child sent its result
                 reason = TERMINATED
         except BaseException:  # SIGTERM, say: the child goes too
@@ -264,7 +300,8 @@ def run_in_child(
             message = pickle.loads(b"".join(chunks))
         except Exception:  # noqa: BLE001 (cut short: the child died while writing)
             message = None
-    return message, buffer.read(), reason
+    died = exit_description(status) if message is None and reason is None else None
+    return message, buffer.read(), reason, died
 
 
 def run_isolated(
@@ -285,7 +322,8 @@ def run_isolated(
     `nlp`: the parent's TranscribedNLP of the problem (built if not given); `log_path`: the
     child writes IPOPT's output there, the parent parses its iterates as they come
     (`report.progress`), shown on `progress`. Exceptions of the child (bad input, a bug) are
-    raised here; a child that died without a result raises ChildFailed."""
+    raised here; a child that crashed (ended on its own without a result) gives its last IPOPT
+    iterate marked with how it ended, or raises ChildCrashed if it had none."""
     from ..report.progress import follow_log, stdout_to
 
     transcription = dict(transcription or {})
@@ -309,7 +347,7 @@ def run_isolated(
 
     if log_path is not None:
         Path(log_path).write_text("", encoding="utf-8")
-    message, last, reason = run_in_child(
+    message, last, reason, died = run_in_child(
         job, nlp, time_limit_s, grace_s, following if log_path is not None else None
     )
     if message is not None and message[0] == "ok":
@@ -324,10 +362,12 @@ def run_isolated(
                 error.add_note("in the strategy's process:\n" + text)
             raise error
         raise ChildFailed(f"the strategy failed in its process:\n{text}")
-    if reason is None:
-        raise ChildFailed("the strategy's process died without a result")
+    if died is not None and last is None:
+        raise ChildCrashed(died, time.perf_counter() - t0)
     if last is None:
         return IsolatedRun(None, iterates, True, reason)
+    if died is not None:  # a crash after IPOPT iterated: its last iterate, marked
+        reason = f"{died} after {time.perf_counter() - t0:.1f} s"
     it, w, p = last
     sol = Solution(
         nlp,
@@ -345,6 +385,10 @@ def run_isolated(
         interrupted=True,
     )
     res = interrupted_result(name, sol, reason)
-    res.stages[0]["stage"] = "stopped (the solve did not answer; its last iterate)"
+    res.stages[0]["stage"] = (
+        "crashed (its last IPOPT iterate)"
+        if died is not None
+        else "stopped (the solve did not answer; its last iterate)"
+    )
     res.time_s = time.perf_counter() - t0
-    return IsolatedRun(res, iterates, True, reason)
+    return IsolatedRun(res, iterates, died is None, reason)
