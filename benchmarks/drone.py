@@ -4,6 +4,7 @@ side by side.
 
     python benchmarks/drone.py [--files ground,above_ground] [--skip sequential,before,...]
                                [--figures docs/results/figures] [--out results/drone.json]
+                               [--update]  (only the --files records replaced in --out)
 
 For each configuration file (problems/tethered_drone/<name>.yaml):
   - initial: the initial design validated on the co-design and the long flight;
@@ -245,10 +246,21 @@ def main(argv=None) -> int:
     ap.add_argument("--skip", default="", help="comma list of: search, sequential, fixed, before")
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/drone.json"))
     ap.add_argument("--figures", default=None, help="folder for the flight figures")
+    ap.add_argument(
+        "--update",
+        action="store_true",
+        help="replace only the records of --files in an existing --out (the others kept, "
+        "with their own load averages; the machine record of this run under machine_<file>)",
+    )
     args = ap.parse_args(argv)
     skip = set(filter(None, args.skip.split(",")))
-    out: dict = {"machine": {"cpus": os.cpu_count(), "load_start": load()}}
     path = Path(args.out)
+    machine = {"cpus": os.cpu_count(), "load_start": load()}
+    out: dict = {"machine": machine}
+    if args.update and path.exists():
+        out = json.loads(path.read_text())
+        for name in args.files.split(","):
+            out[f"machine_{name}"] = machine
 
     def save():
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -265,7 +277,7 @@ def main(argv=None) -> int:
         print(f"before ({b['revision']}): {b['status']}, {b['time_total_s']:.0f} s, "
               f"NLP J = {b['nlp_objective']:.4f}", flush=True)  # fmt: skip
         save()
-    out["machine"]["load_end"] = load()
+    machine["load_end"] = load()
     save()
     return 0
 
