@@ -14,6 +14,8 @@ design constraints.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -203,6 +205,32 @@ class TranscribedNLP:
         )
         self._assemble()
         self.time_build_s = time.perf_counter() - t_start
+
+    def rebound(self, problem: Problem) -> TranscribedNLP:
+        """This NLP for `problem`, a problem that differs from its own only in what the NLP
+        takes as numbers at solve time (parameter values, data sources, guesses): the same
+        symbolic parts and bounds, the numbers read from `problem` (`setup_cache.transcribe`
+        decides when that holds). Bounds and scales are copies: a strategy may edit them."""
+        new = copy.copy(self)
+        new.problem = problem
+        new.states, new.controls, new.algebraics = (
+            problem.states,
+            problem.controls,
+            problem.algebraics,
+        )
+        new.designs, new.params, new.data_inputs = (
+            problem.designs,
+            problem.parameters,
+            problem.data_inputs,
+        )
+        new.layouts = [
+            dataclasses.replace(lay, scenario=sc)
+            for lay, sc in zip(self.layouts, problem.scenarios)
+        ]
+        for name in ("lbw", "ubw", "w_scale", "lbg", "ubg", "g_scale"):
+            setattr(new, name, getattr(self, name).copy())
+        new.__dict__.pop("_default_data", None)  # the data samples of `problem`, on first use
+        return new
 
     # ---- symbolic model Functions -------------------------------------------------------
     def _build_functions(self) -> None:

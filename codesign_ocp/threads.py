@@ -10,7 +10,8 @@ need not set OMP_NUM_THREADS / OPENBLAS_NUM_THREADS themselves.
 
 from __future__ import annotations
 
-from contextlib import AbstractContextManager
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import casadi as ca
 from threadpoolctl import OpenBLASController, register, threadpool_limits
@@ -25,7 +26,22 @@ class _CasadiOpenBLAS(OpenBLASController):
 register(_CasadiOpenBLAS)
 
 
-def one_thread() -> AbstractContextManager:
-    """A block in which BLAS and OpenMP run on one thread (restored after)."""
+_DEPTH = 0
+
+
+@contextmanager
+def one_thread() -> Iterator[None]:
+    """A block in which BLAS and OpenMP run on one thread (restored after). Inside another
+    such block it does nothing (finding the libraries costs milliseconds: a study point
+    would pay it twice, around the point and around its strategy run)."""
+    global _DEPTH
+    if _DEPTH:
+        yield
+        return
     ca.has_nlpsol("ipopt")  # loads IPOPT and CasADi's OpenBLAS now: the limit reaches them
-    return threadpool_limits(limits=1)
+    _DEPTH += 1
+    try:
+        with threadpool_limits(limits=1):
+            yield
+    finally:
+        _DEPTH -= 1

@@ -228,13 +228,13 @@ class CoDesignSetup:
         plant_group: str = "plant",
         require_plant: bool = True,
     ) -> None:
-        from ..nlp import TranscribedNLP
+        from ..setup_cache import transcribe
         from ..solver import Solver
 
         opts = dict(solver_options)
         expand = bool(opts.pop("expand", False))
         self.problem = problem
-        self.nlp = TranscribedNLP(problem, **dict(transcription))
+        self.nlp = transcribe(problem, dict(transcription))
         self.solver = Solver(self.nlp, opts, expand=expand)
         self.plant = [v.name for v in problem.designs if v.group == plant_group]
         self.control = [v.name for v in problem.designs if v.group != plant_group]

@@ -34,6 +34,7 @@ TAIL = (
     "nlp_reused",
     "warm_start_from",
     "nlp_builds",
+    "nlp_assembled",
     "worker",
     "pid",
     "folder",

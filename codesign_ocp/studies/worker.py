@@ -129,17 +129,16 @@ def solve_point(task: dict[str, Any], previous: dict[str, Any] | None = None) ->
     `previous` is the result of the point this one is warm-started from (its `carry`).
     Returns {"index", "row", "files", "carry"}.
     """
-    from threadpoolctl import threadpool_limits
-
     from ..solver import SolveInterrupted
+    from ..threads import one_thread
 
     t0 = time.perf_counter()
     cache = CACHE if task.get("reuse", True) else SetupCache()  # False: a fresh build (baseline)
     if not task.get("reuse", True):
         _COUNTS.clear()
-    hits, misses = cache.stats.hits, cache.stats.misses
+    hits, misses, assembled = cache.stats.hits, cache.stats.misses, cache.stats.assembled
     try:
-        with threadpool_limits(limits=1), reusing(cache):
+        with one_thread(), reusing(cache):
             out = _solve(task, previous)
     except (InputError, ProblemError) as e:
         out = _failed(task, BAD_INPUT, str(e))
@@ -150,7 +149,9 @@ def solve_point(task: dict[str, Any], previous: dict[str, Any] | None = None) ->
     out["row"].update(
         {
             "nlp_reused": cache.stats.hits > hits and cache.stats.misses == misses,
-            "nlp_builds": cache.stats.misses - misses,
+            # IPOPT set-ups built, and NLPs assembled (not rebound from a kept one)
+            "nlp_builds": cache.stats.misses - misses - (cache.stats.assembled - assembled),
+            "nlp_assembled": cache.stats.assembled - assembled,
             "time_point_s": time.perf_counter() - t0,
             "worker": worker_name(),
             "pid": os.getpid(),

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from studies_helpers import ACTUATOR, SHORT
 
@@ -59,7 +60,8 @@ def test_reused_setup_gives_the_fresh_answer() -> None:
         for c in (3.0, 2.0):
             spec = load_problem(ACTUATOR, [f"parameters.c={c}"])
             results.append(run_strategy("simultaneous", spec.problem, spec.transcription, {}))
-    assert (cache.stats.misses, cache.stats.hits) == (1, 1)
+    # the NLP and its IPOPT set-up built once each, reused once each
+    assert (cache.stats.misses, cache.stats.hits) == (2, 2)
     sol = results[1].solution
     assert sol.success
     assert sol.objective == pytest.approx(2 * math.sqrt(12 * 2.0), rel=1e-4)
@@ -91,3 +93,86 @@ def test_cache_keeps_at_most_its_entries() -> None:
     assert len(cache) == 2
     _, reused = cache.get_or_build((0,), lambda: 0)
     assert not reused
+
+
+# ---- the assembled NLP kept across problems that differ only in numbers ----------------------
+def _transcribed(cache: setup_cache.SetupCache, path: str, overrides: list[str]):
+    spec = load_problem(path, overrides)
+    with setup_cache.reusing(cache):
+        return setup_cache.transcribe(spec.problem, spec.transcription), spec
+
+
+@pytest.mark.parametrize(
+    "path,override",
+    [
+        (SHORT, "model.options.roads.1.speed=15"),
+        (SHORT, "model.options.roads.0.grade=0.2"),
+        (SHORT, "model.options.plant_init.d=0.02"),
+        (ACTUATOR, "parameters.c=2"),
+        (ACTUATOR, "design.b.init=2"),
+    ],
+)
+def test_rebound_nlp_is_the_fresh_assembly(path: str, override: str) -> None:
+    """A point that changes only numbers gets the kept NLP rebound to its numbers: the same
+    bounds, scales, parameter vector (data samples included), guess and constraint values as
+    assembling it afresh."""
+    cache = setup_cache.SetupCache()
+    first, _ = _transcribed(cache, path, [])
+    hits = cache.stats.hits
+    nlp, spec = _transcribed(cache, path, [override])
+    assert cache.stats.hits == hits + 1
+    assert nlp.problem is spec.problem and nlp is not first
+    fresh = TranscribedNLP(spec.problem, **spec.transcription)
+    for name in ("lbw", "ubw", "w_scale", "lbg", "ubg", "g_scale"):
+        np.testing.assert_array_equal(getattr(nlp, name), getattr(fresh, name), err_msg=name)
+    p, w0 = fresh.parameter_vector(), fresh.initial_guess()
+    np.testing.assert_array_equal(nlp.parameter_vector(), p)
+    np.testing.assert_array_equal(nlp.initial_guess(), w0)
+    np.testing.assert_allclose(
+        np.array(nlp.g_function()(w0, p)), np.array(fresh.g_function()(w0, p)), rtol=0, atol=1e-12
+    )
+    assert setup_cache.structure_key(nlp) == setup_cache.structure_key(fresh)
+    if override.startswith("model.options.roads"):  # a data input: its samples moved
+        assert not np.array_equal(p, first.parameter_vector())
+
+
+def test_a_strategy_editing_bounds_leaves_the_kept_nlp_alone() -> None:
+    cache = setup_cache.SetupCache()
+    a, _ = _transcribed(cache, ACTUATOR, [])
+    lbw = a.lbw.copy()
+    a.lbw[:] = -1.0
+    b, _ = _transcribed(cache, ACTUATOR, ["parameters.c=2"])
+    np.testing.assert_array_equal(b.lbw, lbw)
+
+
+@pytest.mark.parametrize("override", ["parameters.ms=300", "parameters.u_max=1500"])
+def test_a_structural_change_assembles_again(override: str) -> None:
+    cache = setup_cache.SetupCache()
+    _transcribed(cache, SHORT, [])
+    _transcribed(cache, SHORT, [override])
+    assert (cache.stats.hits, cache.stats.misses) == (0, 2)
+
+
+def test_a_problem_holding_a_model_object_is_assembled_each_time() -> None:
+    spec = load_problem(ACTUATOR)
+    spec.problem.tool = object()  # as a model keeps its configuration on the problem
+    assert setup_cache.problem_key(spec.problem) is None
+    cache = setup_cache.SetupCache()
+    with setup_cache.reusing(cache):
+        setup_cache.transcribe(spec.problem, spec.transcription)
+    assert len(cache) == 0
+
+
+def test_a_lifted_nlp_with_other_values_is_assembled_again() -> None:
+    """Lifted design copies are scaled by the derived quantities at the initial values: a
+    lifted NLP is kept only for the same values."""
+    lift = ["transcription.lift_designs=true"]
+    cache = setup_cache.SetupCache()
+    a, _ = _transcribed(cache, SHORT, lift)
+    assert a.lift
+    b, spec = _transcribed(cache, SHORT, [*lift, "model.options.plant_init.d=0.02"])
+    fresh = TranscribedNLP(spec.problem, **spec.transcription)
+    np.testing.assert_array_equal(b._static_scale, fresh._static_scale)
+    assert not np.array_equal(a._static_scale, b._static_scale)
+    c, _ = _transcribed(cache, SHORT, lift)
+    assert cache.stats.hits == 1 and c.problem is not a.problem
