@@ -205,6 +205,10 @@ class TranscribedNLP:
         )
         self._assemble()
         self.time_build_s = time.perf_counter() - t_start
+        #: (constraint-Jacobian, lower Lagrangian-Hessian) nonzeros of the IPOPT set-up that
+        #: solves this NLP, set by the Solver (`report.sparsity.nlp_counts` then needs no
+        #: patterns of its own: 0.3 s on short.yaml)
+        self.ipopt_nonzeros: tuple[int, int] | None = None
 
     def rebound(self, problem: Problem) -> TranscribedNLP:
         """This NLP for `problem`, a problem that differs from its own only in what the NLP

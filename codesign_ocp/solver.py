@@ -234,6 +234,16 @@ def check_linear_solver(options: Mapping[str, Any] | None) -> None:
     )
 
 
+def _nonzeros(fn: ca.Function) -> tuple[int, int] | None:
+    """(Jacobian, Hessian) nonzeros of an IPOPT nlpsol's own derivative functions (its Hessian
+    is one triangle, as IPOPT counts it); None without them (a quasi-Newton Hessian)."""
+    try:
+        jac, hess = fn.get_function("nlp_jac_g"), fn.get_function("nlp_hess_l")
+        return int(jac.sparsity_out(1).nnz()), int(hess.sparsity_out(0).nnz())
+    except RuntimeError:
+        return None
+
+
 class Solver:
     """Solves a `TranscribedNLP` with IPOPT; the nlpsol object is built once per option set.
 
@@ -289,6 +299,7 @@ class Solver:
             t = time.perf_counter()
             (fn, watch), self.reused_setup = self._cached(("nlpsol", options_key(opts)), build)
             watch.nlp, watch.user = self.nlp, self._user_callback
+            self.nlp.ipopt_nonzeros = self.nlp.ipopt_nonzeros or _nonzeros(fn)
             self._solvers[warm], self._watches[warm] = fn, watch
             self.time_setup_s += time.perf_counter() - t
         self.watch = self._watches[warm]

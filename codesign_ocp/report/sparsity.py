@@ -89,8 +89,12 @@ def nlp_counts(
 ) -> dict[str, int]:
     """Sizes and nonzeros as in summary.json: n_variables, n_constraints, nnz_jacobian, nnz_hessian.
 
-    nnz_hessian counts the lower triangle, as IPOPT's log does.
+    nnz_hessian counts the lower triangle, as IPOPT's log does. Without patterns given, the
+    counts of the IPOPT set-up that solved `nlp` where there is one (`nlp.ipopt_nonzeros`).
     """
+    if jac is None and hess is None and nlp.ipopt_nonzeros is not None:
+        nj, nh = nlp.ipopt_nonzeros
+        return {**nlp.sizes(), "nnz_jacobian": nj, "nnz_hessian": nh}
     jac = jac or Pattern.of(jacobian_pattern(nlp))
     hess = hess or Pattern.of(hessian_pattern(nlp))
     return {**nlp.sizes(), "nnz_jacobian": jac.nnz, "nnz_hessian": lower_nnz(hess)}

@@ -1,5 +1,7 @@
 """Names, scaling, held inputs, fixed designs, guesses, warm starts and interpolation."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -105,3 +107,27 @@ def test_continuation_steps_a_parameter_with_warm_starts():
     assert [x.success for x in sols] == [True] * 3
     for c, sol in zip([3.0, 1.0, 0.3], sols):
         assert sol.design["b"] == pytest.approx((12 / c) ** 0.25, rel=2e-3)
+
+
+@pytest.mark.parametrize(
+    "path,overrides",
+    [
+        ("problems/suspension/short.yaml", []),
+        ("problems/suspension/short.yaml", ["transcription.lift_designs=true"]),
+        ("problems/suspension/short.yaml", ["transcription.scheme=trapezoidal"]),
+        ("problems/benchmarks/actuator_sizing.yaml", []),
+        ("problems/tethered_drone/ground_short.yaml", []),
+    ],
+)
+def test_nonzeros_from_the_ipopt_setup_are_the_patterns_counts(path, overrides):
+    """summary.json's nnz_jacobian / nnz_hessian read from the IPOPT set-up's own derivative
+    functions equal the counts of the patterns computed afresh."""
+    from codesign_ocp.io.loader import load_problem
+    from codesign_ocp.report.sparsity import nlp_counts
+
+    spec = load_problem(str(Path(__file__).parents[2] / path), overrides)
+    nlp = TranscribedNLP(spec.problem, **spec.transcription)
+    fresh = nlp_counts(nlp)
+    Solver(nlp, dict(spec.solver_options)).function()
+    assert nlp.ipopt_nonzeros is not None
+    assert nlp_counts(nlp) == fresh
