@@ -21,6 +21,7 @@ from .simulation import Simulation
 from .simulation import simulate as _simulate
 from .solution import Solution
 from .strategies import StrategyResult, run_strategy
+from .strategies.base import refinable
 
 
 def load(path: str | Path, set: Mapping[str, Any] | None = None) -> ProblemSpec:  # noqa: A002
@@ -67,8 +68,9 @@ def solve(
     """Solve a Problem (default: Radau-3, simultaneous) or a loaded file (its own settings).
 
     scheme, degree, IPOPT `options` and the strategy override the file's; `refine`: True or
-    {tol, max_rounds, max_split} for mesh refinement (simultaneous only); `out`: also write
-    the run folder `codesign solve` writes. The result's `.solution` is the full Solution."""
+    {tol, max_rounds, max_split} for mesh refinement (simultaneous or continuation); `out`:
+    also write the run folder `codesign solve` writes. The result's `.solution` is the full
+    Solution."""
     problem, transcription, opts, spec = _parts(target, scheme, degree, options)
     name = strategy or (spec.strategy if spec is not None else "simultaneous")
     kw = dict(spec.strategy_options) if spec is not None and name == spec.strategy else {}
@@ -77,8 +79,10 @@ def solve(
     if refine:
         ref = {**(ref or {}), **(refine if isinstance(refine, Mapping) else {})}
     if ref is not None:
-        if name != "simultaneous":
-            raise ProblemError(f"mesh refinement runs with strategy simultaneous, not {name}")
+        if not refinable(name):
+            raise ProblemError(
+                f"mesh refinement runs with strategy simultaneous or continuation, not {name}"
+            )
         kw["refine"] = ref
     if guess is not None:
         kw["guess"] = guess

@@ -152,6 +152,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 def refine_options(args: argparse.Namespace, spec: ProblemSpec, strategy: str) -> dict | None:
     """Mesh refinement settings: the file's solver.refine, `--refine [TOL]` over them."""
     from .io.schema import RefineSpec
+    from .strategies.base import refinable
 
     refine = dict(spec.refine) if spec.refine is not None else None
     where = "solver.refine"
@@ -170,9 +171,9 @@ def refine_options(args: argparse.Namespace, spec: ProblemSpec, strategy: str) -
                     location="--refine",
                 )
             refine["tol"] = tol
-    if refine is not None and strategy != "simultaneous":
+    if refine is not None and not refinable(strategy):
         raise InputError(
-            f"mesh refinement runs with strategy simultaneous, not {strategy}",
+            f"mesh refinement runs with strategy simultaneous or continuation, not {strategy}",
             file=args.file,
             location=where,
         )

@@ -114,6 +114,11 @@ def register(
     return deco
 
 
+def refinable(name: str) -> bool:
+    """Whether strategy `name` takes mesh refinement (declares the option `refine`)."""
+    return any(o.name == "refine" for o in DECLARED.get(name, ()))
+
+
 def stage_summary(name: str, sol: Solution) -> dict:
     """One stage of a strategy as result files list it."""
     return {
@@ -234,6 +239,7 @@ class CoDesignSetup:
         opts = dict(solver_options)
         expand = bool(opts.pop("expand", False))
         self.problem = problem
+        self.transcription, self.solver_options, self.expand = dict(transcription), opts, expand
         self.nlp = transcribe(problem, dict(transcription))
         self.solver = Solver(self.nlp, opts, expand=expand)
         self.plant = [v.name for v in problem.designs if v.group == plant_group]

@@ -33,7 +33,10 @@ solved in stages:
 3. ``parameter`` / ``values``: a continuation in one NLP parameter (a smoothing sharpness),
    each solve warm-started from the last; stages 1–2 run at ``values[0]``;
 4. a last solve with the full design bounds from the final point: the reported solution;
-5. if the problem has a ``validation`` extension (``(design) -> dict``) and ``validate`` is
+5. ``refine`` ({tol, max_rounds, max_split}; ``solver.refine`` or ``--refine`` sets it): the
+   final solution refined over new meshes (`codesign_ocp.refine`, round 0 being that solution,
+   every round at the last parameter values), the refined one reported;
+6. if the problem has a ``validation`` extension (``(design) -> dict``) and ``validate`` is
    set, its record is stored as ``validation`` in the result (summary.json of a run).
 
 Options come from the problem file's ``strategy.options``.
@@ -52,16 +55,18 @@ from ..problem import Problem
 from ..solution import Solution
 from .base import CoDesignSetup, StrategyResult, register, running_stages, stage_summary
 from .options import Option
+from .simultaneous import RefinedResult, refined_status, refinement_stages
 
 
 @dataclass
-class ContinuationResult(StrategyResult):
-    """A StrategyResult with the problem's own validation of the final design (if any)."""
+class ContinuationResult(RefinedResult):
+    """A StrategyResult with the problem's own validation of the final design (if any), and
+    the mesh refinement's rounds (if refined)."""
 
     validation: dict | None = None
 
     def to_dict(self) -> dict:
-        """The result, with the problem's validation if any."""
+        """The result, with the problem's validation and the refinement if any."""
         d = super().to_dict()
         if self.validation is not None:
             d["validation"] = self.validation
@@ -326,6 +331,13 @@ OPTIONS = (
         True,
         "run the model component's validation extension on the final design, if it has one",
     ),
+    Option(
+        "refine",
+        "mapping",
+        None,
+        "mesh refinement of the final solution {tol, max_rounds, max_split} (solver.refine or "
+        "--refine sets it)",
+    ),
 )
 
 
@@ -353,6 +365,7 @@ def continuation(
     restore: bool,
     restore_max_iter: int | None,
     design_search: str | None,
+    refine: dict | None,
 ) -> StrategyResult:
     """The simultaneous NLP solved in stages (see the module docstring)."""
     setup = CoDesignSetup(problem, transcription, solver_options)
@@ -398,7 +411,7 @@ def continuation(
         # straight to the full problem from the search's design and trajectory
         final = solver.solve(guess=w0, parameters=params)
         stages.append(stage_summary("full design bounds, from the searched design", final))
-        return _result(problem, final, stages, validate)
+        return _result(problem, final, stages, validate, _refined(setup, final, params, refine))
     if fixed_start or design_step <= 0:
         cur = solver.solve(guess=w0, fixed=fixed, parameters=params)
         label = "searched design fixed" if design_search else "initial design fixed"
@@ -439,12 +452,36 @@ def continuation(
             guess=best.w, parameters=best_params, warm_start=best if warm and best.success else None
         )
         stages.append(stage_summary("full design bounds", final))
-    return _result(problem, final, stages, validate)
+    return _result(problem, final, stages, validate, _refined(setup, final, best_params, refine))
 
 
-def _result(problem: Problem, sol: Solution, stages: list, validate: bool) -> StrategyResult:
+def _refined(setup: CoDesignSetup, final: Solution, params: dict, options: dict | None):
+    """The mesh refinement of the final solution (None without `refine`, or when that solve
+    failed: nothing to refine)."""
+    if options is None or not final.success:
+        return None
+    from ..refine import refine as refine_mesh
+
+    return refine_mesh(
+        setup.problem,
+        setup.transcription,
+        setup.solver_options,
+        first=final,
+        parameters=params,
+        expand=setup.expand,
+        **options,
+    )
+
+
+def _result(
+    problem: Problem, sol: Solution, stages: list, validate: bool, refinement=None
+) -> StrategyResult:
     """The strategy's result, with the problem's own check of the design if it has one (e.g.
-    re-simulation with a finer model)."""
+    re-simulation with a finer model); a refinement's final solution in place of `sol`."""
+    status = sol.status
+    if refinement is not None:
+        stages += refinement_stages(refinement.rounds[1:])  # round 0 is `sol`, already a stage
+        sol, status = refinement.solution, refined_status(refinement)
     hook = problem.extensions.validation
     check = None
     if validate and hook is not None:
@@ -472,9 +509,10 @@ def _result(problem: Problem, sol: Solution, stages: list, validate: bool) -> St
         "continuation",
         sol,
         bool(sol.success),
-        sol.status,
+        status,
         sum(int(s["iterations"] or 0) for s in stages),
         0.0,
         stages,
+        refinement=refinement,
         validation=check,
     )

@@ -67,7 +67,21 @@ def _refined(problem, transcription, solver_options, guess, options) -> RefinedR
     expand = bool(opts.pop("expand", False))
     ref = refine_mesh(problem, transcription, opts, guess=guess, expand=expand, **options)
     sol = ref.solution
-    stages = [
+    return RefinedResult(
+        "simultaneous",
+        sol,
+        sol.success,
+        refined_status(ref),
+        sum(r.iterations for r in ref.rounds),
+        0.0,
+        refinement_stages(ref.rounds),
+        refinement=ref,
+    )
+
+
+def refinement_stages(rounds: list) -> list[dict]:
+    """The rounds of a mesh refinement as strategy stages (mesh size and largest error)."""
+    return [
         {
             "stage": f"round {r.round}: {sum(r.intervals.values())} intervals",
             "status": r.status,
@@ -78,16 +92,11 @@ def _refined(problem, transcription, solver_options, guess, options) -> RefinedR
             "time_solve_s": r.time_solve_s,
             "max_error": r.max_error,
         }
-        for r in ref.rounds
+        for r in rounds
     ]
-    status = sol.status if ref.converged or not sol.success else f"{sol.status} (tol not met)"
-    return RefinedResult(
-        "simultaneous",
-        sol,
-        sol.success,
-        status,
-        sum(r.iterations for r in ref.rounds),
-        0.0,
-        stages,
-        refinement=ref,
-    )
+
+
+def refined_status(ref: Refinement) -> str:
+    """The final solve's status, saying so when the refinement stopped before tol."""
+    sol = ref.solution
+    return sol.status if ref.converged or not sol.success else f"{sol.status} (tol not met)"
