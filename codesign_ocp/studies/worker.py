@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import tempfile
 import time
 import traceback
@@ -29,6 +30,8 @@ CACHE = SetupCache()
 _COUNTS: dict[str, dict[str, int]] = {}
 #: free memory /dev/shm needs to draft point folders there (else the temporary directory)
 SCRATCH_MIN_BYTES = 1 << 30
+#: the name prefix of a point's draft folder (then the worker's pid)
+DRAFT = "codesign-point-"
 #: failed-point statuses that are not IPOPT's
 BAD_INPUT, ERROR = "bad input", "error"
 
@@ -62,14 +65,51 @@ def problem_file(source: dict[str, str]) -> Path:
 
 def scratch() -> str | None:
     """Where a point's run folder is drafted before it is sent: memory (/dev/shm) where there
-    is one, since its atomic writes' fsyncs and the clean-up are wasted on a draft."""
+    is one, since its atomic writes' fsyncs and the clean-up are wasted on a draft. The first
+    call of a process removes the drafts of workers that died (killed before their clean-up)."""
     shm = Path("/dev/shm")
     try:
         st = os.statvfs(shm)
     except OSError:
         return None
     roomy = st.f_bavail * st.f_frsize >= SCRATCH_MIN_BYTES  # a container's is often 64 MB
-    return str(shm) if roomy and os.access(shm, os.W_OK) else None
+    if not (roomy and os.access(shm, os.W_OK)):
+        return None
+    if not _SWEPT:
+        _SWEPT.append(remove_dead_drafts(shm))
+    return str(shm)
+
+
+_SWEPT: list[int] = []
+
+
+def draft_prefix() -> str:
+    """The name prefix of this process's point drafts: its pid, so that another worker can tell
+    a dead worker's leftovers (`remove_dead_drafts`)."""
+    return f"{DRAFT}{os.getpid()}-"
+
+
+def remove_dead_drafts(folder: Path) -> int:
+    """Remove the point drafts in `folder` whose worker process no longer runs (a worker
+    killed by SIGKILL leaves its draft behind); the number removed."""
+    removed = 0
+    for path in folder.glob(f"{DRAFT}*-*"):
+        pid = path.name[len(DRAFT) :].split("-", 1)[0]
+        if not pid.isdigit() or _alive(int(pid)):
+            continue
+        shutil.rmtree(path, ignore_errors=True)
+        removed += 1
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
 
 
 def plain_guess(sol: Any) -> dict:
@@ -185,7 +225,7 @@ def _solve(task: dict[str, Any], previous: dict[str, Any] | None) -> dict[str, A
     options = dict(spec.strategy_options)  # as `codesign solve --strategy S` passes them
     carry_in = (previous or {}).get("carry") or task.get("carry") or {}
     warm_from, front_row = None, {}
-    with tempfile.TemporaryDirectory(prefix="codesign-point-", dir=scratch()) as d:
+    with tempfile.TemporaryDirectory(prefix=draft_prefix(), dir=scratch()) as d:
         tmp = Path(d)
         t1 = time.perf_counter()
         with capture_ipopt(tmp / rf.IPOPT_LOG) as iterates:

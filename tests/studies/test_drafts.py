@@ -1,0 +1,26 @@
+"""Point drafts: named by their worker's pid; a dead worker's drafts are removed by the next."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from codesign_ocp.studies import worker
+
+
+def test_drafts_of_dead_workers_are_removed_and_live_ones_kept(tmp_path: Path) -> None:
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    gone = tmp_path / f"{worker.DRAFT}{int(dead.stdout)}-abc"
+    mine = tmp_path / f"{worker.draft_prefix()}xyz"
+    legacy = tmp_path / f"{worker.DRAFT}q1w2e3"  # no pid in its name: not ours to judge
+    other = tmp_path / "unrelated-123-x"
+    for d in (gone, mine, legacy, other):
+        (d / "sub").mkdir(parents=True)
+        (d / "sub" / "summary.json").write_text("{}")
+    assert worker.remove_dead_drafts(tmp_path) == 1
+    assert not gone.exists()
+    assert mine.exists() and legacy.exists() and other.exists()
+    assert worker.draft_prefix() == f"{worker.DRAFT}{os.getpid()}-"
