@@ -2,9 +2,10 @@ name: tethered_drone_above_ground
 description: >-
   Tethered drone with the winch-spring station 30 m above the ground and adaptive thresholds
   (SPEC §4, thesis ch. 4): simultaneous co-design of xp = [xsmax, r] and
-  xc = [KINT, KPROP, XI, XII] over the 60 s flight; the drone flies below the base as well
-# `codesign solve above_ground.yaml`: the simultaneous co-design of the 60 s flight (strategy below),
-# validated on both flights; `codesign simulate above_ground.yaml --design RUN_DIR --flight long`
+  xc = [KINT, KPROP, XI, XII] over the 60 s and the 200 s flight at once (two scenarios
+  sharing the design); the drone flies below the base as well as above.
+# `codesign solve above_ground.yaml`: the simultaneous co-design of both flights (strategy below),
+# validated on both; `codesign simulate above_ground.yaml --design RUN_DIR --flight long`
 # flies a run's design over the 200 s flight (51 segments, exact switching law).
 # Values marked [R] are reconstructed (the thesis text stops in §3.3.1): see SPEC.md §3 and
 # docs/results/tethered_drone.md. [fix] marks a deliberate correction of a printed formula.
@@ -23,6 +24,13 @@ model:
       # ground Lg) are algebraic variables of the NLP; dynamic: the lumped tether with its
       # node states (stiff)
       tether: quasi_static
+      # both flights co-designed as scenarios sharing the design, each mean cost weighted 1
+      # (the long flight on N = 1000): every design optimized on the 60 s flight alone runs
+      # the tether onto the ground at t = 155 s of the 200 s flight (the drone at 5 m, 40 m
+      # out, lower than anything in the 60 s flight); over both, the co-design holds both
+      # (docs/results/above_ground.md). `--set model.options.nlp.flights=[codesign]`: the 60 s
+      # co-design alone (then with linear_solver spral, below)
+      flights: [codesign, long]
       segments: 51                # lumped segments of the NLP tether (Table 3.2)
       N: 300                      # grid intervals over 60 s (h = 0.2 s)
       sharpness: 1000             # smoothing of every switch: width = scale / sharpness
@@ -106,11 +114,13 @@ model:
 transcription: {scheme: radau, degree: 3}
 solver:
   expand: false
-  # linear_solver spral: MUMPS (IPOPT's default) reports the KKT matrix of this 60 s NLP
-  # numerically singular (INFO(1) = -10) at the very first iteration for every Hessian
-  # perturbation up to 1e20 (the Restoration_Failed of earlier runs); SPRAL, in the same IPOPT
-  # build, factors it and solves the fixed-design NLP in 4 iterations. Run with
-  # OMP_NUM_THREADS=1 on a shared machine (SPRAL is OpenMP-parallel).
+  # linear_solver mumps: the NLP over both flights (94 928 variables) makes IPOPT 3.14.19
+  # with SPRAL crash (segmentation fault) in its first factorization, before iteration 0
+  # (docs/results/above_ground.md: the reproducer); MUMPS factors it, Solve_Succeeded in 40
+  # iterations. SPRAL is the one for the 60 s NLP alone (`nlp.flights: [codesign]`): MUMPS
+  # reports that KKT matrix numerically singular (INFO(1) = -10) at the very first iteration
+  # for every Hessian perturbation up to 1e20 (the Restoration_Failed of earlier runs), SPRAL
+  # factors it (run SPRAL with OMP_NUM_THREADS=1 on a shared machine: it is OpenMP-parallel).
   # bound_push, bound_frac, mu_init: every solve of this problem starts from a good point (the
   # design search's trajectory): IPOPT's default bound push (1 % of a range) would move the
   # design variables that the search left at their bounds and break that start (infeasibility
@@ -119,7 +129,7 @@ solver:
   # (five of six design variables at a bound) a barrier of 1e-3 pushed the first steps 8 away
   # from feasibility (start 0.3) and IPOPT wandered 60 iterations at infeasibility 100; with
   # 1e-6 the same start converges in 28 iterations
-  ipopt: {tol: 1.0e-6, max_iter: 1000, linear_solver: spral, bound_push: 1.0e-8,
+  ipopt: {tol: 1.0e-6, max_iter: 1000, linear_solver: mumps, bound_push: 1.0e-8,
           bound_frac: 1.0e-8, mu_init: 1.0e-6}
 # The NLP is solved in warm-started stages (codesign_ocp/strategies/continuation.py): first the
 # problem's own design search (`design_search: hook`: single shooting over the six design

@@ -81,7 +81,7 @@ def test_the_nlp_grows_linearly_in_the_number_of_drones():
 def test_one_drone_in_the_two_drone_file_is_the_above_ground_problem():
     """N = 1 is the single drone: two_drones.yaml with one drone and the §4 flights poses the
     NLP of above_ground.yaml (same names, sizes and rest state)."""
-    above = load_problem(ABOVE, COARSE)
+    above = load_problem(ABOVE, [*COARSE, "model.options.nlp.flights=[codesign]"])
     fl = above.config["model"]["options"]["flights"]
     sets = [*COARSE, "model.options.configuration.drones=1", "transcription.lift_designs=auto",
             f"model.options.flights.codesign={json.dumps(fl['codesign'])}",

@@ -181,18 +181,18 @@ def test_sixty_second_fixed_design_nlp_converges_with_spral():
 
 @pytest.mark.slow
 def test_above_ground_search_over_both_flights_holds_both():
-    """Issue 10: above_ground.yaml's design searched over the co-design flight alone runs the
-    tether onto the ground on the 200 s flight; searched over both flights as scenarios
-    sharing the design (``nlp.flights: [codesign, long]``), it holds every limit on both,
-    re-simulated with 51 dynamic segments and the exact law, and beats the initial design on
-    the co-design flight."""
+    """Issue 10: above_ground.yaml's design searched over the co-design flight alone
+    (``nlp.flights: [codesign]``) runs the tether onto the ground on the 200 s flight;
+    searched over both flights as scenarios sharing the design (the shipped ``nlp.flights:
+    [codesign, long]``), it holds every limit on both, re-simulated with 51 dynamic segments
+    and the exact law, and beats the initial design on the co-design flight."""
     from codesign_ocp.io.loader import load_problem
     from codesign_ocp.models.drone.component import parse_options
     from codesign_ocp.models.drone.validation import validate, validate_flights
 
     above = ROOT / "problems" / "tethered_drone" / "above_ground.yaml"
     configs = []
-    for sets in ([], ["model.options.nlp.flights=[codesign, long]"]):
+    for sets in (["model.options.nlp.flights=[codesign]"], []):
         _, cfg, _ = parse_options(load_problem(above, sets).config["model"]["options"])
         configs.append(cfg)
     one, both = (validate_flights(single_shooting(c).design, c) for c in configs)
@@ -202,3 +202,31 @@ def test_above_ground_search_over_both_flights_holds_both():
     assert both["long"]["within_limits"], both["long"]["limits"]
     initial = validate(configs[1].design.vector, configs[1])
     assert both["codesign"]["cost"] < initial["cost"]
+
+
+@pytest.mark.slow
+def test_above_ground_codesign_converges_and_holds_both_flights(tmp_path):
+    """Issue 10: `codesign solve above_ground.yaml` as shipped (both flights as scenarios
+    sharing the design, MUMPS) reaches Solve_Succeeded; its design re-simulated with 51
+    dynamic segments and the exact law is within every limit (ground clearance included) on
+    the 60 s and the 200 s flight, each within 5 % of its NLP scenario's cost, and better
+    than the initial design on both."""
+    from codesign_ocp.io.loader import load_problem
+    from codesign_ocp.models.drone.component import parse_options
+    from codesign_ocp.models.drone.validation import validate_flights
+
+    above = ROOT / "problems" / "tethered_drone" / "above_ground.yaml"
+    spec = load_problem(above)
+    _, cfg, _ = parse_options(spec.config["model"]["options"])
+    assert [f.name for f, _, _ in cfg.nlp_flight_grid()] == ["codesign", "long"]
+    out = tmp_path / "run"
+    assert main(["solve", str(above), "--out", str(out), "--quiet"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "Solve_Succeeded"
+    initial = validate_flights(cfg.design.vector, cfg)
+    for name in ("codesign", "long"):
+        v = s["validation"][name]
+        assert v["segments"] == 51 and v["law"] == "exact"
+        assert v["within_limits"], (name, v["limits"])
+        assert abs(v["relative_difference"]) < 0.05
+        assert v["cost"] < initial[name]["cost"]
