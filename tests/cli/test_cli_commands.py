@@ -44,9 +44,14 @@ def test_check_prints_sizes(workdir, capsys):
     assert list(workdir.iterdir()) == []  # check writes nothing
 
 
+#: shipped files checked on a coarser grid: above_ground.yaml's NLP over both flights (95 k
+#: variables) takes minutes to build; N = 30 keeps both flights (30 + 100 intervals)
+CHECK_SETS = {"above_ground.yaml": ["--set", "model.options.nlp.N=30"]}
+
+
 @pytest.mark.parametrize("path", SHIPPED, ids=[f"{p.parent.name}/{p.stem}" for p in SHIPPED])
 def test_shipped_problems_check(path, capsys):
-    assert main(["check", str(path)]) == 0
+    assert main(["check", str(path), *CHECK_SETS.get(path.name, [])]) == 0
     out = capsys.readouterr().out
     assert "is valid" in out and check_sizes(out)["n_variables"] > 0
 
