@@ -1,6 +1,11 @@
 """Test session set-up shared by every directory."""
 
+import os
 import signal
+
+# CasADi's virtual machine for every test but those of the compiled path, which set
+# CODESIGN_JIT themselves: a compile takes seconds per function (codesign_ocp/compiled.py)
+os.environ.setdefault("CODESIGN_JIT", "0")
 
 
 def pytest_configure(config):

@@ -4,11 +4,13 @@ design and the long validation flight (slow, `pytest -m slow`)."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from codesign_ocp import compiled
 from codesign_ocp.cli import main
 from codesign_ocp.models.drone.flights import GROUND_LONG, flight
 from codesign_ocp.models.drone.problem import DroneProblemConfig
@@ -56,6 +58,21 @@ def test_shooting_constraint_gradient_matches_finite_differences():
     fd = (obj.evaluate(d0 + e)[2] - obj.evaluate(d0 - e)[2]) / (2 * h)
     assert np.abs(fd).max() > 1e-2
     assert np.allclose(dc[:, 3], fd, atol=1e-3 * np.abs(fd).max())
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="no gcc")
+def test_the_compiled_search_objective_agrees_with_the_virtual_machine(monkeypatch):
+    """The search's simulations compiled by gcc (the default where a compiler works) give the
+    virtual machine's cost, margins and gradients; compiled once per process."""
+    monkeypatch.setenv(compiled.ENV, "1")
+    cfg = DroneProblemConfig(flight=LEG, N=50)
+    fast, slow = ShootingObjective(cfg), ShootingObjective(cfg, jit=False)
+    assert fast.simulator == "compiled" and slow.simulator.startswith("virtual machine")
+    d = DroneProblemConfig().design.vector * np.array([1.2, 0.9, 1.1, 1.3, 1.0, 1.0])
+    for a, b in zip(fast.evaluate(d), slow.evaluate(d)):
+        assert np.allclose(a, b, rtol=1e-10, atol=1e-12)
+    same = ShootingObjective(cfg).fun.find_function("shoot")
+    assert hash(same) == hash(fast.fun.find_function("shoot"))  # not compiled again
 
 
 def test_shooting_marks_a_failed_simulation(capsys):

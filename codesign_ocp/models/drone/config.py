@@ -58,9 +58,15 @@ class DroneProblemConfig:
     # the cost within 0.01 %: the NLP refines the design on its own chain)
     search_segments: int = 10
     #: SLSQP's tolerance in the design search and the shooting yardsticks (the NLP after the
-    #: search converges the rest); below 1e-5 SLSQP meets the simulations' noise (CVODES
-    #: rtol 1e-6) and ends in "positive directional derivative for linesearch"
+    #: search converges the rest); with the simulations at CVODES rtol 1e-6 (before issue
+    #: 10's speed-up) SLSQP met their noise below 1e-5 and ended in "positive directional
+    #: derivative for linesearch"; at rtol 1e-8 (`ShootingObjective`'s default now) 1e-6
+    #: converges (ground.yaml)
     search_ftol: float = 1e-5
+    #: the search's simulations with their right-hand sides compiled by gcc (`compiled`):
+    #: the same numbers, 10x faster per simulation after some 15 s of compiling once per
+    #: process; CasADi's virtual machine if False, or if no compiler works
+    search_jit: bool = True
     #: the flights the NLP (and its search) co-designs over, as scenarios sharing one design,
     #: with the weight of each flight's mean cost in the objective: the co-design flight alone
     #: (default), or also the long flight, so that the design holds it by construction
@@ -80,6 +86,8 @@ class DroneProblemConfig:
             isinstance(self.search_ftol, int | float) and self.search_ftol > 0
         ):
             raise ValueError(f"search_ftol: must be a positive number, got {self.search_ftol!r}")
+        if not isinstance(self.search_jit, bool):
+            raise ValueError(f"search_jit: true or false, got {self.search_jit!r}")
         if not self.clearance_margin >= 0:
             raise ValueError(f"clearance_margin: must be >= 0, got {self.clearance_margin}")
         if not 0 <= self.unwound_margin < self.params.station.L_tot:

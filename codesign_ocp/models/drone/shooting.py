@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import re
 import time
 from collections import Counter
@@ -18,6 +19,7 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
 
+from ... import compiled
 from ...casadi_messages import kept_messages, reason
 from ...stopping import STOP
 from . import station, tether
@@ -156,14 +158,16 @@ class ShootingObjective(_Evaluations):
         self,
         cfg: DroneProblemConfig,
         sharpness: float | None = None,
-        rtol: float = 1e-6,
-        atol: float = 1e-7,
+        rtol: float = 1e-8,
+        atol: float = 1e-9,
         failure_cost: float = 1e3,
         max_num_steps: int = 2000,
         sample_dt: float | None = None,
         flight: Flight | None = None,
+        jit: bool | None = None,
     ) -> None:
         self.cfg = cfg
+        jit = cfg.search_jit if jit is None else bool(jit)
         self.names = cfg.design_names()
         k = float(sharpness or cfg.sharpness)
         loop = cfg.search_loop(k)
@@ -183,6 +187,11 @@ class ShootingObjective(_Evaluations):
             "max_num_steps": int(max_num_steps),
             "verbose": False,
             "show_eval_warnings": False,
+            # the Newton iteration of the sensitivities' augmented system with the states'
+            # Jacobian only: without the second-order terms (d(df/dx S)/dx) each step's
+            # Jacobian costs a seventh and the iteration converges to the same tolerance
+            # (ground.yaml: 0.43 s a simulation instead of 1.2 s on the virtual machine)
+            "second_order_correction": False,
         }
         n_out = (
             cfg.grid_intervals(fl)
@@ -190,9 +199,21 @@ class ShootingObjective(_Evaluations):
             else max(1, int(round(fl.duration / sample_dt)))
         )
         self.t_samples = fl.t0 + fl.duration * np.arange(1, n_out + 1) / n_out
-        F = ca.integrator(
-            "shoot", "idas" if loop.nz else "cvodes", dae, fl.t0, list(self.t_samples), opts
-        )
+        plugin = "idas" if loop.nz else "cvodes"
+        n_d = len(self.names)
+
+        def make(extra: dict) -> tuple[ca.Function, ca.Function]:
+            F = ca.integrator("shoot", plugin, dae, fl.t0, list(self.t_samples), opts | extra)
+            return F, F.forward(n_d)  # the sensitivities' integrator, compiled now and kept
+
+        # the right-hand sides and their sensitivities compiled by gcc (10x faster than
+        # CasADi's virtual machine), once per process for the same DAE, grid and options
+        dae_fn = ca.Function("dae", [x, z, dsym, t], [dae["ode"], L, dae.get("alg", ca.SX())])
+        key = (hashlib.sha1(dae_fn.serialize().encode()).hexdigest(), loop.nz,
+               repr(sorted(opts.items())), self.t_samples.tobytes(), fl.t0,
+               jit and compiled.enabled())  # fmt: skip
+        built = compiled.memo(key, lambda: compiled.build(make, jit))
+        F, self.simulator = built.value[0], built.how
         # initial state: the rest equilibrium as an implicit function of the design
         u, xu, res = loop.rest_equations(D, fl.start())
         rf = ca.rootfinder(

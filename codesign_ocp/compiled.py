@@ -1,0 +1,126 @@
+"""CasADi functions compiled to machine code (CasADi's JIT through the system's C compiler).
+
+A function compiled by gcc evaluates its expression graph about ten times faster than
+CasADi's virtual machine, which pays where one function is called very often: an integrator's
+right-hand sides and their forward derivatives, called thousands of times per simulation
+(issue 10: the drone's design search spends nearly all its time there). Compiling costs
+seconds, so a caller compiles once per process what it builds once per process (`memo`).
+
+If the compiler is missing or fails, the caller builds the same functions for the virtual
+machine (`build`): the same numbers to round-off, only slower, and `Built.how` says which
+one ran and why. ``CODESIGN_JIT=0`` in the environment never compiles (the test suite runs
+so, but for the tests of the compiled path: a compile takes seconds per function).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import glob
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Generic, TypeVar
+
+T = TypeVar("T")
+
+ENV = "CODESIGN_JIT"
+#: gcc's optimisation: -O1 evaluates the drone's right-hand sides 2x faster than -O0 and
+#: compiles them in 4x the time (15 s against 4 s for the search's integrator); -O2 compiles
+#: slower still and runs no faster (measured in benchmarks/drone.py's notes)
+FLAGS = ("-O1",)
+_DIR: list[str] = []
+
+
+def enabled() -> bool:
+    """False when ``CODESIGN_JIT`` is ``0`` (or ``false``, ``no``, ``off``)."""
+    return os.environ.get(ENV, "1").strip().lower() not in ("0", "false", "no", "off")
+
+
+def _directory() -> str:
+    """The folder for the compiler's files, the user's own in the temporary folder, never the
+    working directory (which may not be writable). CasADi gives each file a random name and
+    deletes it with its function, which it does not always do when a process ends: files
+    older than a day are removed here."""
+    if not _DIR:
+        path = os.path.join(tempfile.gettempdir(), f"codesign_jit_{os.getuid()}")
+        os.makedirs(path, mode=0o700, exist_ok=True)
+        old = time.time() - 86400
+        for f in glob.glob(os.path.join(path, "*")):
+            with contextlib.suppress(OSError):
+                if os.path.getmtime(f) < old:
+                    os.remove(f)
+        _DIR.append(path)
+    return _DIR[0]
+
+
+def _name() -> str:
+    """The file name prefix of this process's generated code and objects."""
+    return f"codesign_jit_{os.getpid()}_"
+
+
+def jit_options(compiler: str = "gcc", flags: tuple[str, ...] = FLAGS) -> dict:
+    """CasADi options that compile a function (and, given to an integrator, every function it
+    derives, its sensitivities' included) by `compiler` through CasADi's shell compiler."""
+    return {
+        "jit": True,
+        "compiler": "shell",
+        "jit_name": _name(),
+        "jit_options": {
+            "compiler": compiler,
+            "linker": compiler,
+            "flags": list(flags),
+            "directory": _directory(),
+            "name": _name(),
+            "verbose": False,
+        },
+    }
+
+
+def _remove_sources() -> None:
+    """An integrator's generated C source, which CasADi (3.8) writes to the working directory
+    as well as to the compiler's folder, and removes from the folder only."""
+    for f in glob.glob(_name() + "*.c"):
+        with contextlib.suppress(OSError):
+            os.remove(f)
+
+
+@dataclass
+class Built(Generic[T]):
+    """What `build` made and how: ``compiled`` or ``virtual machine (why)``."""
+
+    value: T
+    compiled: bool
+    how: str
+
+
+def build(make: Callable[[dict], T], jit: bool = True, compiler: str = "gcc") -> Built[T]:
+    """``make(options)`` with the compiling options (`jit_options`), and if that fails (no
+    compiler, a compiler error) ``make({})``: the same functions on the virtual machine. With
+    `jit` False or `enabled` False, ``make({})`` at once."""
+    if not jit or not enabled():
+        why = "off" if not jit else f"{ENV}={os.environ.get(ENV)}"
+        return Built(make({}), False, f"virtual machine ({why})")
+    if shutil.which(compiler) is None:
+        return Built(make({}), False, f"virtual machine (no compiler {compiler!r} found)")
+    try:
+        made = make(jit_options(compiler))
+    except RuntimeError as e:
+        _remove_sources()
+        lines = [ln.strip() for ln in str(e).strip().splitlines() if ln.strip()]
+        why = lines[-1][:160] if lines else type(e).__name__
+        return Built(make({}), False, f"virtual machine (compiling failed: {why})")
+    _remove_sources()
+    return Built(made, True, "compiled")
+
+
+_MEMO: dict = {}
+
+
+def memo(key, make: Callable[[], T]) -> T:
+    """``make()`` once per process for `key` (a hashable description of what it builds)."""
+    if key not in _MEMO:
+        _MEMO[key] = make()
+    return _MEMO[key]
