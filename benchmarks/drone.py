@@ -2,8 +2,9 @@
 search alone against the NLP after it, validated costs on both flights, and the old drone NLP
 side by side.
 
-    python benchmarks/drone.py [--files ground,above_ground] [--skip sequential,before,...]
+    python benchmarks/drone.py [--files ground,above_ground] [--skip speed,sequential,...]
                                [--figures docs/results/figures] [--out results/drone.json]
+                               [--update]  (keep the JSON's sections not run again)
 
 For each configuration file (problems/tethered_drone/<name>.yaml):
   - initial: the initial design validated on the co-design and the long flight;
@@ -17,6 +18,11 @@ For each configuration file (problems/tethered_drone/<name>.yaml):
 `before`: the ground co-design of the drone code before this issue (commit fdcc2ae: the chain's
 Newton steps unrolled inside every expression), run from a temporary git worktree of that
 commit in a subprocess, with its IPOPT profile: before and after on this machine in one run.
+`speed`: issue 10's speed-up of the design search side by side: `codesign solve ground.yaml`
+of the code before it (SPEED_BEFORE) and of this tree, each in a subprocess (its search, NLP
+build and solve, total without the validation, validated costs), and one search evaluation
+(simulation with sensitivities) of ground.yaml, of its two-flight search and of
+two_drones.yaml in both.
 Validation = the 51-segment dynamic tether and the exact switching law. The load average is
 recorded beside every timing (this machine has 2 cores, often shared).
 """
@@ -31,6 +37,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +53,29 @@ from codesign_ocp.report.sparsity import nlp_counts  # noqa: E402
 from codesign_ocp.strategies import run_strategy  # noqa: E402
 
 BEFORE = "fdcc2ae"  # the drone code before issue 10
+SPEED_BEFORE = "b99dc7d"  # the search before its simulations were compiled (issue 10's speed)
+#: one search evaluation of each: (file, overrides)
+EVALUATIONS = {
+    "ground": ("ground", []),
+    "ground_two_flights": ("ground", ["model.options.nlp.flights=[codesign, long]"]),
+    "two_drones": ("two_drones", []),
+}
+#: one evaluation of a search objective, run in the code of a tree (PYTHONPATH): JSON out
+_EVALUATE = """
+import json, sys, time, numpy as np
+from codesign_ocp.io.loader import load_problem
+from codesign_ocp.models.drone.shooting import search_objective
+spec = load_problem(sys.argv[1], json.loads(sys.argv[2]))
+cfg = spec.problem.drone_config
+t = time.perf_counter(); obj = search_objective(cfg); build = time.perf_counter() - t
+d, out = cfg.initial_design_vector(), []
+for k in range(3):  # three designs: the memo on the last design is not what is timed
+    t = time.perf_counter(); J = obj.evaluate(d * (1 + 0.01 * k))[0]
+    out.append({"time_s": time.perf_counter() - t, "J": float(J)})
+parts = getattr(obj, "parts", [obj])
+print(json.dumps({"build_s": build, "evaluations": out, "failures": obj.failures,
+                  "simulator": [getattr(o, "simulator", "virtual machine") for o in parts]}))
+"""
 #: configurations beside the shipped files: name -> (file, overrides). ``ground_as_before``
 #: is ground.yaml without the ground-clearance limit (SPEC §3.4 added it after `before`): the
 #: same problem as `before`, to compare the validated result of the new NLP with the old one
@@ -135,27 +165,54 @@ def codesign(spec, cfg) -> tuple[dict, dict]:
     return out, sol.design
 
 
-def before(rev: str = BEFORE) -> dict:
-    """The ground co-design of revision `rev` in a subprocess from a temporary worktree, with
-    IPOPT's timing statistics of its final solve."""
+@contextmanager
+def tree_of(rev: str | None):
+    """The source tree of revision `rev` (a temporary git worktree), or this tree (None)."""
+    if rev is None:
+        yield ROOT
+        return
     with tempfile.TemporaryDirectory() as tmp:
         tree = Path(tmp) / "tree"
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), rev],
                        check=True, capture_output=True)  # fmt: skip
         try:
-            run = Path(tmp) / "run"
-            env = {**os.environ, "PYTHONPATH": str(tree), "OMP_NUM_THREADS": "1"}
-            cmd = [sys.executable, "-m", "codesign_ocp.cli", "solve",
-                   "problems/tethered_drone/ground.yaml", "--out", str(run), "--quiet",
-                   "--set", "solver.ipopt.print_timing_statistics=yes"]  # fmt: skip
-            t = time.perf_counter()
-            subprocess.run(cmd, cwd=tree, env=env, check=False, capture_output=True)
-            wall = time.perf_counter() - t
-            s = json.loads((run / "summary.json").read_text())
-            log = (run / "ipopt.log").read_text()
+            yield tree
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)],
                            check=False, capture_output=True)  # fmt: skip
+
+
+def _env(tree: Path) -> dict:
+    return {**os.environ, "PYTHONPATH": str(tree), "OMP_NUM_THREADS": "1"}
+
+
+def cli_solve(tree: Path, file: str = "ground", extra: tuple[str, ...] = ()) -> dict:
+    """`codesign solve problems/tethered_drone/<file>.yaml` with the code of `tree` in a
+    subprocess: wall time, summary.json and IPOPT's log."""
+    with tempfile.TemporaryDirectory() as tmp:
+        run = Path(tmp) / "run"
+        cmd = [sys.executable, "-m", "codesign_ocp.cli", "solve",
+               f"problems/tethered_drone/{file}.yaml", "--out", str(run), "--quiet",
+               *extra]  # fmt: skip
+        load0 = load()
+        t = time.perf_counter()
+        subprocess.run(cmd, cwd=tree, env=_env(tree), check=False, capture_output=True)
+        wall = time.perf_counter() - t
+        return {
+            "wall_s": wall,
+            "load_before": load0,
+            "load_after": load(),
+            "summary": json.loads((run / "summary.json").read_text()),
+            "log": (run / "ipopt.log").read_text(),
+        }
+
+
+def before(rev: str = BEFORE) -> dict:
+    """The ground co-design of revision `rev` in a subprocess from a temporary worktree, with
+    IPOPT's timing statistics of its final solve."""
+    with tree_of(rev) as tree:
+        r = cli_solve(tree, extra=("--set", "solver.ipopt.print_timing_statistics=yes"))
+    s, log, wall = r["summary"], r["log"], r["wall_s"]
     last = log[log.rfind("Timing Statistics") :]
 
     def seconds(label: str) -> float | None:
@@ -181,6 +238,70 @@ def before(rev: str = BEFORE) -> dict:
             "linear_factorization_s": seconds(" LinearSystemFactorization"),
         },
     }
+
+
+SEARCH_KEYS = ("objective", "iterations", "simulations", "failed_simulations", "time_solve_s")
+
+
+def solve_record(r: dict) -> dict:
+    """A `cli_solve` run as the speed table's row: the search, the NLP's build and solve, the
+    total without the validation of the design (which `codesign solve` runs after)."""
+    s = r["summary"]
+    stages = s.get("stages", [])
+    search = next((st for st in stages if st["stage"].startswith("design search")), {})
+    final = stages[-1] if stages else {}
+    checks = sum(float(v.get("time_s") or 0.0) for v in (s.get("validation") or {}).values())
+    return {
+        "status": s["status"],
+        "nlp_objective": s["objective"],
+        "design": s["design"],
+        "search": {k: search.get(k) for k in SEARCH_KEYS},
+        "nlp_iterations": final.get("iterations"),
+        "nlp_build_s": final.get("time_build_s"),
+        "nlp_solve_s": final.get("time_solve_s"),
+        "validation_s": checks,
+        "time_total_s": float(s["time_total_s"]) - checks,
+        "wall_s": r["wall_s"],
+        "validated": {
+            k: {"cost": v.get("cost"), "within_limits": v.get("within_limits")}
+            for k, v in (s.get("validation") or {}).items()
+        },  # fmt: skip
+        "load_before": r["load_before"],
+        "load_after": r["load_after"],
+    }
+
+
+def one_evaluation(tree: Path, file: str, overrides: list[str]) -> dict:
+    """One search evaluation (a simulation with sensitivities) with the code of `tree`."""
+    path = ROOT / "problems" / "tethered_drone" / f"{file}.yaml"
+    cmd = [sys.executable, "-c", _EVALUATE, str(path), json.dumps(overrides)]
+    load0 = load()
+    p = subprocess.run(cmd, cwd=tree, env=_env(tree), capture_output=True, text=True)
+    if p.returncode != 0:
+        return {"error": p.stderr.strip().splitlines()[-1:] or ["failed"], "load": load0}
+    return {**json.loads(p.stdout.strip().splitlines()[-1]), "load": [load0, load()]}
+
+
+def speed(rev: str = SPEED_BEFORE) -> dict:
+    """Issue 10's speed target side by side: ground.yaml's co-design and one search evaluation
+    of each configuration, with the code of `rev` and with this tree."""
+    out: dict = {"before_revision": rev}
+    for label, r in (("before", rev), ("after", None)):
+        with tree_of(r) as tree:
+            out[label] = {"evaluation": {n: one_evaluation(tree, f, o)
+                                         for n, (f, o) in EVALUATIONS.items()}}  # fmt: skip
+            out[label]["codesign"] = solve_record(cli_solve(tree))
+        c = out[label]["codesign"]
+        costs = ", ".join(f"{k} {v['cost']:.5f}" for k, v in c["validated"].items())
+        evals = ", ".join(
+            f"{n} {e['evaluations'][1]['time_s']:.2f} s" if "evaluations" in e else f"{n} failed"
+            for n, e in out[label]["evaluation"].items()
+        )
+        print(f"speed, {label}: {c['status']} in {c['time_total_s']:.0f} s (search "
+              f"{c['search']['time_solve_s']:.0f} s, NLP {c['nlp_iterations']} it. "
+              f"{c['nlp_build_s']:.0f} + {c['nlp_solve_s']:.0f} s), validated {costs}; "
+              f"one evaluation: {evals}", flush=True)  # fmt: skip
+    return out
 
 
 def bench_file(name: str, skip: set, figures: str | None) -> dict:
@@ -242,13 +363,18 @@ def figure_set(name: str, cfg, design, out: dict, folder: str) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--files", default="ground,above_ground")
-    ap.add_argument("--skip", default="", help="comma list of: search, sequential, fixed, before")
+    ap.add_argument(
+        "--skip", default="", help="comma list of: speed, search, sequential, fixed, before"
+    )
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/drone.json"))
     ap.add_argument("--figures", default=None, help="folder for the flight figures")
+    keep = "keep the sections of the existing JSON that this run does not redo"
+    ap.add_argument("--update", action="store_true", help=keep)
     args = ap.parse_args(argv)
     skip = set(filter(None, args.skip.split(",")))
-    out: dict = {"machine": {"cpus": os.cpu_count(), "load_start": load()}}
     path = Path(args.out)
+    out: dict = json.loads(path.read_text()) if args.update and path.exists() else {}
+    out["machine"] = {"cpus": os.cpu_count(), "load_start": load()}
 
     def save():
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -256,7 +382,10 @@ def main(argv=None) -> int:
         tmp.write_text(json.dumps(_jsonable(out), indent=2) + "\n")
         tmp.replace(path)
 
-    for name in args.files.split(","):
+    if "speed" not in skip:
+        out["speed"] = speed()
+        save()
+    for name in filter(None, args.files.split(",")):
         out[name] = bench_file(name, skip, args.figures)
         save()
     if "before" not in skip:
