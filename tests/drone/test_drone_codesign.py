@@ -65,7 +65,7 @@ def test_the_compiled_search_objective_agrees_with_the_virtual_machine(monkeypat
     """The search's simulations compiled by gcc (the default where a compiler works) give the
     virtual machine's cost, margins and gradients; compiled once per process."""
     monkeypatch.setenv(compiled.ENV, "1")
-    cfg = DroneProblemConfig(flight=LEG, N=50)
+    cfg = DroneProblemConfig(flight=LEG, N=50, search_segments=3)  # 3: less code to compile
     fast, slow = ShootingObjective(cfg), ShootingObjective(cfg, jit=False)
     assert fast.simulator == "compiled" and slow.simulator.startswith("virtual machine")
     d = DroneProblemConfig().design.vector * np.array([1.2, 0.9, 1.1, 1.3, 1.0, 1.0])

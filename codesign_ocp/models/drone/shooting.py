@@ -152,7 +152,11 @@ class ShootingObjective(_Evaluations):
     state is the rest state as an implicit function of the design, its Newton iteration
     started from the trial design's own rest state (`rest_start`). A design whose
     simulation fails (CVODES gives up, or NaN) costs `failure_cost` with zero gradients, so
-    that a line search backs off from it; such calls are counted."""
+    that a line search backs off from it; such calls are counted.
+
+    The integrator's functions are compiled by gcc (`jit`, default the configuration's
+    ``search_jit``; `compiled.build`), once per process for the same DAE and grid; CVODES at
+    rtol 1e-8 (at 1e-6 SLSQP met the simulations' noise before its tolerance)."""
 
     def __init__(
         self,
@@ -213,7 +217,9 @@ class ShootingObjective(_Evaluations):
                repr(sorted(opts.items())), self.t_samples.tobytes(), fl.t0,
                jit and compiled.enabled())  # fmt: skip
         built = compiled.memo(key, lambda: compiled.build(make, jit))
-        F, self.simulator = built.value[0], built.how
+        F = built.value[0]
+        #: how the simulations run: "compiled" or "virtual machine (why)" (`compiled.build`)
+        self.simulator = built.how
         # initial state: the rest equilibrium as an implicit function of the design
         u, xu, res = loop.rest_equations(D, fl.start())
         rf = ca.rootfinder(
@@ -295,6 +301,11 @@ class FlightsObjective(_Evaluations):
     @property
     def failure_messages(self) -> list[str]:
         return [m for o in self.parts for m in o.failure_messages]
+
+    @property
+    def simulator(self) -> str:
+        """How the flights' simulations run (`ShootingObjective.simulator`), once if alike."""
+        return "; ".join(dict.fromkeys(o.simulator for o in self.parts))
 
     def _simulate(self, d: np.ndarray) -> tuple | None:
         fails = sum(o.failures for o in self.parts)
@@ -421,6 +432,7 @@ def single_shooting(
                 "simulations": obj.evaluations - n0,
                 "failed_simulations": obj.failures - f0,
                 "failures": _counted(obj.failure_messages[m0:]),
+                "simulator": obj.simulator,
             }
         ],
         time.perf_counter() - t,
