@@ -30,11 +30,12 @@ model:
       # the validation model dips below the chain at rest by its waves: 0.23 m measured)
       clearance_margin: 0.5
       search_segments: 10         # the design search's chain (the NLP refines on `segments`)
-      # SLSQP's tolerance in the search: with its simulations at CVODES rtol 1e-8 (compiled,
-      # 0.15 s each) 1e-6 ends at the same design as 1e-7 (J 3.3755867 against 3.3755869), from
-      # which the NLP takes 9 iterations (1e-5 with rtol 1e-6 ended where simulation noise let it,
-      # at J 3.3762 or 3.3784 depending on round-off, and the NLP took 12 to 34)
+      # SLSQP's tolerance in the search and CVODES' there: with the simulations at rtol 1e-8
+      # (compiled, 0.15 s each) ftol 1e-6 ends at the same design as 1e-7 (J 3.3755867 against
+      # 3.3755869), from which the NLP takes 9 iterations; at rtol 1e-6 and ftol 1e-5 SLSQP ended
+      # where the simulations' noise let it (J 3.3762 or 3.3784 with round-off), the NLP took 12-34
       search_ftol: 1.0e-6
+      search_rtol: 1.0e-8
       # the pulley's inertia in the NLP: without it c_p dxs/dt = F_w - ks xs + F_stop (with a
       # taut tether the pulley is a lightly damped mode near 90 rad/s, which h = 0.2 s cannot
       # resolve; the validation model keeps it)

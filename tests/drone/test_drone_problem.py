@@ -95,6 +95,9 @@ def test_yaml_files_load(capsys):
         ("model.options.station.adaptive_thresholds=fixed", "station.adaptive_thresholds"),
         ("model.options.station.adaptive_thresholds=1", "station.adaptive_thresholds"),
         ("model.options.bogus=1", "model.options.bogus"),
+        ("model.options.nlp.search_rtol=0", "nlp.search_rtol"),
+        ("model.options.nlp.search_rtol=true", "nlp.search_rtol"),
+        ("model.options.nlp.search_jit=yes please", "nlp.search_jit"),
     ],
 )
 def test_bad_input_is_exit_code_two_naming_the_key(override, key, capsys):

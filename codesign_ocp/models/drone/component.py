@@ -13,7 +13,8 @@
   (the NLP keeps this much more ground clearance than the limit, 0.5 m), ``unwound_margin``
   (the NLP keeps this much tether on each drum, 0 m), ``search_segments``
   (of the single-shooting search's chain, 10), ``search_ftol`` (SLSQP's tolerance there, 1e-5),
-  ``search_jit`` (its simulations compiled by gcc, true),
+  ``search_rtol`` (CVODES' relative tolerance there, 1e-6), ``search_jit`` (its simulations
+  compiled by gcc, true),
   ``flights`` (the flights co-designed over as scenarios sharing the design: a list of names,
   each mean cost weighted 1, or a mapping name: weight; ``[codesign]``).
 - ``validation``: ``segments`` (51), ``N`` (output intervals of the simulation), ``flight``
@@ -65,7 +66,8 @@ _TOP = {
 }  # fmt: skip
 _NLP = {
     "tether", "segments", "N", "sharpness", "stops", "per_station", "clearance_margin",
-    "search_segments", "search_ftol", "search_jit", "pulley_inertia", "unwound_margin", "flights",
+    "search_segments", "search_ftol", "search_rtol", "search_jit", "pulley_inertia",
+    "unwound_margin", "flights",
 }  # fmt: skip
 _VAL = {"segments", "N", "flight"}
 _CONF = {"base", "drones", "station_mass"}
@@ -245,6 +247,7 @@ def parse_options(options: dict | None) -> tuple[str, DroneProblemConfig, dict]:
             validation_segments=val.get("segments", 51),
             search_segments=nlp.get("search_segments", 10),
             search_ftol=nlp.get("search_ftol", 1e-5),
+            search_rtol=nlp.get("search_rtol", 1e-6),
             search_jit=nlp.get("search_jit", True),
             pulley_inertia=nlp.get("pulley_inertia", False),
             nlp_flights=nlp_flights,

@@ -58,11 +58,14 @@ class DroneProblemConfig:
     # the cost within 0.01 %: the NLP refines the design on its own chain)
     search_segments: int = 10
     #: SLSQP's tolerance in the design search and the shooting yardsticks (the NLP after the
-    #: search converges the rest); with the simulations at CVODES rtol 1e-6 (before issue
-    #: 10's speed-up) SLSQP met their noise below 1e-5 and ended in "positive directional
-    #: derivative for linesearch"; at rtol 1e-8 (`ShootingObjective`'s default now) 1e-6
-    #: converges (ground.yaml)
+    #: search converges the rest); with its simulations at CVODES rtol 1e-6 SLSQP meets their
+    #: noise below 1e-5 and ends in "positive directional derivative for linesearch"
     search_ftol: float = 1e-5
+    #: CVODES' relative tolerance in the search's simulations (absolute: a tenth of it).
+    #: ground.yaml: 1e-8 with search_ftol 1e-6 converges to one design, where at 1e-6 SLSQP
+    #: ended where the simulations' noise let it; above_ground.yaml: 1e-8 leads SLSQP to a
+    #: worse local optimum (4.3138 against 4.2846 at 1e-6)
+    search_rtol: float = 1e-6
     #: the search's simulations with their right-hand sides compiled by gcc (`compiled`):
     #: the same numbers, 10x faster per simulation after some 15 s of compiling once per
     #: process; CasADi's virtual machine if False, or if no compiler works
@@ -86,6 +89,12 @@ class DroneProblemConfig:
             isinstance(self.search_ftol, int | float) and self.search_ftol > 0
         ):
             raise ValueError(f"search_ftol: must be a positive number, got {self.search_ftol!r}")
+        if isinstance(self.search_rtol, bool) or not (
+            isinstance(self.search_rtol, int | float) and 0 < self.search_rtol < 1
+        ):
+            raise ValueError(
+                f"search_rtol: a number between 0 and 1 is needed, got {self.search_rtol!r}"
+            )
         if not isinstance(self.search_jit, bool):
             raise ValueError(f"search_jit: true or false, got {self.search_jit!r}")
         if not self.clearance_margin >= 0:

@@ -156,14 +156,14 @@ class ShootingObjective(_Evaluations):
 
     The integrator's functions are compiled by gcc (`jit`, default the configuration's
     ``search_jit``; `compiled.build`), once per process for the same DAE and grid; CVODES at
-    rtol 1e-8 (at 1e-6 SLSQP met the simulations' noise before its tolerance)."""
+    `rtol` (default the configuration's ``search_rtol``) and `atol` (default rtol / 10)."""
 
     def __init__(
         self,
         cfg: DroneProblemConfig,
         sharpness: float | None = None,
-        rtol: float = 1e-8,
-        atol: float = 1e-9,
+        rtol: float | None = None,
+        atol: float | None = None,
         failure_cost: float = 1e3,
         max_num_steps: int = 2000,
         sample_dt: float | None = None,
@@ -172,6 +172,8 @@ class ShootingObjective(_Evaluations):
     ) -> None:
         self.cfg = cfg
         jit = cfg.search_jit if jit is None else bool(jit)
+        rtol = cfg.search_rtol if rtol is None else float(rtol)
+        atol = 0.1 * rtol if atol is None else float(atol)
         self.names = cfg.design_names()
         k = float(sharpness or cfg.sharpness)
         loop = cfg.search_loop(k)
