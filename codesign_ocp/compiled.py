@@ -40,10 +40,11 @@ def enabled() -> bool:
 
 
 def _directory() -> str:
-    """The folder for the compiler's files, the user's own in the temporary folder, never the
-    working directory (which may not be writable). CasADi gives each file a random name and
-    deletes it with its function, which it does not always do when a process ends: files
-    older than a day are removed here."""
+    """The folder for the compiler's files, the user's own in the temporary folder (CasADi 3.8
+    still writes an integrator's C source to the working directory while it compiles it: see
+    `_remove_sources`; where that is not writable the build falls back to the virtual
+    machine). CasADi gives each file a random name and deletes it with its function, which it
+    does not always do when a process ends: files older than a day are removed here."""
     if not _DIR:
         path = os.path.join(tempfile.gettempdir(), f"codesign_jit_{os.getuid()}")
         os.makedirs(path, mode=0o700, exist_ok=True)
