@@ -152,14 +152,18 @@ class ShootingObjective(_Evaluations):
     state is the rest state as an implicit function of the design, its Newton iteration
     started from the trial design's own rest state (`rest_start`). A design whose
     simulation fails (CVODES gives up, or NaN) costs `failure_cost` with zero gradients, so
-    that a line search backs off from it; such calls are counted."""
+    that a line search backs off from it; such calls are counted.
+
+    The integrator's functions are compiled by gcc (`jit`, default the configuration's
+    ``search_jit``; `compiled.build`), once per process for the same DAE and grid; CVODES at
+    `rtol` (default the configuration's ``search_rtol``) and `atol` (default rtol / 10)."""
 
     def __init__(
         self,
         cfg: DroneProblemConfig,
         sharpness: float | None = None,
-        rtol: float = 1e-8,
-        atol: float = 1e-9,
+        rtol: float | None = None,
+        atol: float | None = None,
         failure_cost: float = 1e3,
         max_num_steps: int = 2000,
         sample_dt: float | None = None,
@@ -168,6 +172,8 @@ class ShootingObjective(_Evaluations):
     ) -> None:
         self.cfg = cfg
         jit = cfg.search_jit if jit is None else bool(jit)
+        rtol = cfg.search_rtol if rtol is None else float(rtol)
+        atol = 0.1 * rtol if atol is None else float(atol)
         self.names = cfg.design_names()
         k = float(sharpness or cfg.sharpness)
         loop = cfg.search_loop(k)
@@ -213,7 +219,9 @@ class ShootingObjective(_Evaluations):
                repr(sorted(opts.items())), self.t_samples.tobytes(), fl.t0,
                jit and compiled.enabled())  # fmt: skip
         built = compiled.memo(key, lambda: compiled.build(make, jit))
-        F, self.simulator = built.value[0], built.how
+        F = built.value[0]
+        #: how the simulations run: "compiled" or "virtual machine (why)" (`compiled.build`)
+        self.simulator = built.how
         # initial state: the rest equilibrium as an implicit function of the design
         u, xu, res = loop.rest_equations(D, fl.start())
         rf = ca.rootfinder(
@@ -295,6 +303,11 @@ class FlightsObjective(_Evaluations):
     @property
     def failure_messages(self) -> list[str]:
         return [m for o in self.parts for m in o.failure_messages]
+
+    @property
+    def simulator(self) -> str:
+        """How the flights' simulations run (`ShootingObjective.simulator`), once if alike."""
+        return "; ".join(dict.fromkeys(o.simulator for o in self.parts))
 
     def _simulate(self, d: np.ndarray) -> tuple | None:
         fails = sum(o.failures for o in self.parts)
@@ -421,6 +434,7 @@ def single_shooting(
                 "simulations": obj.evaluations - n0,
                 "failed_simulations": obj.failures - f0,
                 "failures": _counted(obj.failure_messages[m0:]),
+                "simulator": obj.simulator,
             }
         ],
         time.perf_counter() - t,
