@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import re
 import time
 from collections import Counter
@@ -18,6 +19,7 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
 
+from ... import compiled
 from ...casadi_messages import kept_messages, reason
 from ...stopping import STOP
 from . import station, tether
@@ -150,20 +152,28 @@ class ShootingObjective(_Evaluations):
     state is the rest state as an implicit function of the design, its Newton iteration
     started from the trial design's own rest state (`rest_start`). A design whose
     simulation fails (CVODES gives up, or NaN) costs `failure_cost` with zero gradients, so
-    that a line search backs off from it; such calls are counted."""
+    that a line search backs off from it; such calls are counted.
+
+    The integrator's functions are compiled by gcc (`jit`, default the configuration's
+    ``search_jit``; `compiled.build`), once per process for the same DAE and grid; CVODES at
+    `rtol` (default the configuration's ``search_rtol``) and `atol` (default rtol / 10)."""
 
     def __init__(
         self,
         cfg: DroneProblemConfig,
         sharpness: float | None = None,
-        rtol: float = 1e-6,
-        atol: float = 1e-7,
+        rtol: float | None = None,
+        atol: float | None = None,
         failure_cost: float = 1e3,
         max_num_steps: int = 2000,
         sample_dt: float | None = None,
         flight: Flight | None = None,
+        jit: bool | None = None,
     ) -> None:
         self.cfg = cfg
+        jit = cfg.search_jit if jit is None else bool(jit)
+        rtol = cfg.search_rtol if rtol is None else float(rtol)
+        atol = 0.1 * rtol if atol is None else float(atol)
         self.names = cfg.design_names()
         k = float(sharpness or cfg.sharpness)
         loop = cfg.search_loop(k)
@@ -183,6 +193,11 @@ class ShootingObjective(_Evaluations):
             "max_num_steps": int(max_num_steps),
             "verbose": False,
             "show_eval_warnings": False,
+            # the Newton iteration of the sensitivities' augmented system with the states'
+            # Jacobian only: without the second-order terms (d(df/dx S)/dx) each step's
+            # Jacobian costs a seventh and the iteration converges to the same tolerance
+            # (ground.yaml: 0.43 s a simulation instead of 1.2 s on the virtual machine)
+            "second_order_correction": False,
         }
         n_out = (
             cfg.grid_intervals(fl)
@@ -190,9 +205,23 @@ class ShootingObjective(_Evaluations):
             else max(1, int(round(fl.duration / sample_dt)))
         )
         self.t_samples = fl.t0 + fl.duration * np.arange(1, n_out + 1) / n_out
-        F = ca.integrator(
-            "shoot", "idas" if loop.nz else "cvodes", dae, fl.t0, list(self.t_samples), opts
-        )
+        plugin = "idas" if loop.nz else "cvodes"
+        n_d = len(self.names)
+
+        def make(extra: dict) -> tuple[ca.Function, ca.Function]:
+            F = ca.integrator("shoot", plugin, dae, fl.t0, list(self.t_samples), opts | extra)
+            return F, F.forward(n_d)  # the sensitivities' integrator, compiled now and kept
+
+        # the right-hand sides and their sensitivities compiled by gcc (10x faster than
+        # CasADi's virtual machine), once per process for the same DAE, grid and options
+        dae_fn = ca.Function("dae", [x, z, dsym, t], [dae["ode"], L, dae.get("alg", ca.SX())])
+        key = (hashlib.sha1(dae_fn.serialize().encode()).hexdigest(), loop.nz,
+               repr(sorted(opts.items())), self.t_samples.tobytes(), fl.t0,
+               jit and compiled.enabled())  # fmt: skip
+        built = compiled.memo(key, lambda: compiled.build(make, jit))
+        F = built.value[0]
+        #: how the simulations run: "compiled" or "virtual machine (why)" (`compiled.build`)
+        self.simulator = built.how
         # initial state: the rest equilibrium as an implicit function of the design
         u, xu, res = loop.rest_equations(D, fl.start())
         rf = ca.rootfinder(
@@ -274,6 +303,11 @@ class FlightsObjective(_Evaluations):
     @property
     def failure_messages(self) -> list[str]:
         return [m for o in self.parts for m in o.failure_messages]
+
+    @property
+    def simulator(self) -> str:
+        """How the flights' simulations run (`ShootingObjective.simulator`), once if alike."""
+        return "; ".join(dict.fromkeys(o.simulator for o in self.parts))
 
     def _simulate(self, d: np.ndarray) -> tuple | None:
         fails = sum(o.failures for o in self.parts)
@@ -400,6 +434,7 @@ def single_shooting(
                 "simulations": obj.evaluations - n0,
                 "failed_simulations": obj.failures - f0,
                 "failures": _counted(obj.failure_messages[m0:]),
+                "simulator": obj.simulator,
             }
         ],
         time.perf_counter() - t,
