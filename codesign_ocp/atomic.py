@@ -16,6 +16,8 @@ import fcntl
 import os
 import secrets
 import shutil
+import signal
+import threading
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
@@ -41,6 +43,33 @@ def _stem(target: Path) -> str:
     return name
 
 
+#: the signals whose handlers raise (KeyboardInterrupt, Terminated) held back by an atomic step
+_DEFERRED = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextmanager
+def signals_deferred() -> Iterator[None]:
+    """Ctrl-C and SIGTERM that arrive inside the block are raised when it ends (main thread;
+    elsewhere Python runs no handlers): the exception their handlers raise then never falls
+    between creating a temporary file and the `try` that removes it, or inside a rename."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous: dict[int, object] = {}
+    for sig in _DEFERRED:
+        handler = signal.getsignal(sig)
+        if callable(handler):  # not SIG_IGN / SIG_DFL / set outside Python: left alone
+            previous[sig] = signal.signal(sig, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        for sig in caught:
+            signal.raise_signal(sig)
+
+
 def _temp_name(target: Path) -> Path:
     return target.with_name(f".{_stem(target)}{TEMP_TAG}{secrets.token_hex(4)}")
 
@@ -56,16 +85,17 @@ def open_atomic(path: str | Path, mode: str = "w", encoding: str | None = "utf-8
         raise ValueError("mode must be 'w' or 'wb'")
     path = Path(path)
     tmp = _temp_name(path)
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # permissions as umask says
-    try:
-        with os.fdopen(fd, mode, encoding=None if "b" in mode else encoding) as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with signals_deferred():  # Ctrl-C or SIGTERM mid-write: raised once the write is undone
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # umask decides
+            with os.fdopen(fd, mode, encoding=None if "b" in mode else encoding) as fh:
+                yield fh
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
 
 
 def write_text(path: str | Path, text: str) -> None:
@@ -184,14 +214,18 @@ def staged_folder(target: str | Path, command: str) -> Iterator[Path]:
         with ExitStack() as held:
             try:
                 held.enter_context(folder_lock(target))
-                tmp = _temp_name(target)
-                os.mkdir(tmp)
             except OSError as e:  # no permission, a special file system, ...
                 raise _cannot(target, e) from None
-            try:
+            tmp = _temp_name(target)
+            try:  # from before the folder exists: a signal during mkdir still removes it
+                try:
+                    os.mkdir(tmp)
+                except OSError as e:
+                    raise _cannot(target, e) from None
                 (tmp / MARKER).write_text(f"{command}\n", encoding="utf-8")
                 yield tmp
-                _swap_into_place(tmp, target)
+                with signals_deferred():
+                    _swap_into_place(tmp, target)
             except BaseException:
                 shutil.rmtree(tmp, ignore_errors=True)
                 raise

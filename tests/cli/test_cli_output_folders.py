@@ -6,6 +6,7 @@ from __future__ import annotations
 import errno
 import os
 import resource
+import signal
 import subprocess
 import sys
 
@@ -123,3 +124,55 @@ def test_a_linear_solver_missing_from_this_ipopt_exits_2_naming_the_available_on
     assert "solver.ipopt.linear_solver: 'ma57' is not in this IPOPT build" in line
     assert "available: mumps" in line
     assert not (workdir / "runs").exists()
+
+
+class _Stop(BaseException):
+    """What a SIGTERM handler raises (as Terminated)."""
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_during_an_atomic_write_is_raised_after_it(tmp_path, sig):
+    """Ctrl-C or SIGTERM arriving inside an atomic write (here between creating the temporary
+    file and renaming it) is raised once the write is complete: the file whole, no temporary
+    file left (a SIGTERM to a sweep once left `.sweep.json.tmp-*` behind)."""
+
+    def handler(signum, frame):
+        raise _Stop(signum)
+
+    previous = signal.signal(sig, handler)
+    target = tmp_path / "table.json"
+    try:
+        with pytest.raises(_Stop):
+            with atomic.open_atomic(target) as fh:
+                fh.write("first half, ")
+                signal.raise_signal(sig)
+                fh.write("second half")
+        assert target.read_text() == "first half, second half"
+        assert [p.name for p in tmp_path.iterdir()] == ["table.json"]
+        assert signal.getsignal(sig) is handler  # the handler is back in place
+        with pytest.raises(_Stop):  # and acts at once outside a write
+            signal.raise_signal(sig)
+    finally:
+        signal.signal(sig, previous)
+
+
+def test_a_signal_as_a_staged_folder_is_renamed_leaves_no_staging(tmp_path, monkeypatch):
+    def handler(signum, frame):
+        raise _Stop(signum)
+
+    swap = atomic._swap_into_place
+
+    def swap_with_a_signal(tmp, target):
+        signal.raise_signal(signal.SIGTERM)
+        swap(tmp, target)
+
+    monkeypatch.setattr(atomic, "_swap_into_place", swap_with_a_signal)
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        with pytest.raises(_Stop):
+            with atomic.staged_folder(tmp_path / "run", "test") as d:
+                (d / "summary.json").write_text("{}")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert (tmp_path / "run" / "summary.json").is_file()
+    assert not [p for p in tmp_path.iterdir() if atomic.TEMP_TAG in p.name]
