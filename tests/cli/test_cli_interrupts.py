@@ -175,25 +175,31 @@ def test_ctrl_c_after_the_last_iteration_keeps_the_converged_result(workdir, mon
     assert s["status"] == "Solve_Succeeded"
 
 
+#: long enough for the set-up and a first iterate on a loaded 2-core machine (1 s was not,
+#: at load 5): the limit counts from before the NLP is built
+LIMIT_S = 5
+
+
 def test_time_limit_ends_a_solve_that_does_not_converge(workdir):
-    assert solve(*ENDLESS, "--set", "solver.time_limit_s=1") == 1
+    assert solve(*ENDLESS, "--set", f"solver.time_limit_s={LIMIT_S}") == 1
     run = workdir / "runs" / "cart_pole"
     s = summary(run)
-    assert s["status"] == "time limit (1 s) reached"
+    assert s["status"] == f"time limit ({LIMIT_S} s) reached"
     assert s["interrupted"] is True and s["success"] is False
     assert s["iterations"] > 0 and (run / "trajectories.npz").is_file()
 
 
 def test_time_limit_ends_a_solve_stuck_inside_a_call(workdir, monkeypatch):
     monkeypatch.setitem(STRATEGIES, "stuck", strategy_with(stuck, at=2))
-    assert solve(*ENDLESS, "--set", "solver.time_limit_s=1", "--strategy", "stuck") == 1
+    limit = ["--set", f"solver.time_limit_s={LIMIT_S}"]
+    assert solve(*ENDLESS, *limit, "--strategy", "stuck") == 1
     s = summary(workdir / "runs" / "cart_pole")
-    assert s["status"] == "time limit (1 s) reached" and s["iterations"] == 2
+    assert s["status"] == f"time limit ({LIMIT_S} s) reached" and s["iterations"] == 2
     assert temp_leftovers(workdir) == []
 
 
 def test_ipopt_max_wall_time_ends_a_solve_with_its_point(workdir):
-    assert solve(*ENDLESS, "--set", "solver.ipopt.max_wall_time=0.5") == 1
+    assert solve(*ENDLESS, "--set", "solver.ipopt.max_wall_time=2") == 1
     s = summary(workdir / "runs" / "cart_pole")
     assert s["status"] == "Maximum_WallTime_Exceeded" and s["iterations"] > 0
 

@@ -115,10 +115,11 @@ def test_the_file_s_time_limit_bounds_each_point(engine, tmp_path: Path) -> None
     that does not converge ran to IPOPT's max_iter); the point reached is the row."""
     endless = [f"solver.ipopt.{o}" for o in ("tol=1e-30", "acceptable_tol=1e-30")]
     endless += [f"solver.ipopt.{o}" for o in ("acceptable_iter=1000000", "tiny_step_tol=0")]
-    endless += ["solver.ipopt.max_iter=2000", "solver.time_limit_s=1"]  # 2000: > 4 s
+    # 5 s: the set-up and a first iterate fit on a loaded machine (1 s did not, at load 5)
+    endless += ["solver.ipopt.max_iter=10000000", "solver.time_limit_s=5"]
     out = run_sweep(engine, tmp_path / "s", ["parameters.c=1,3"], sets=endless)
     for r in out.ordered():
-        assert r["status"] == "time limit (1 s) reached" and not r["success"]
+        assert r["status"] == "time limit (5 s) reached" and not r["success"]
         assert r["iterations"] > 0
     assert out.failed == 2
 
