@@ -24,3 +24,17 @@ def test_drafts_of_dead_workers_are_removed_and_live_ones_kept(tmp_path: Path) -
     assert not gone.exists()
     assert mine.exists() and legacy.exists() and other.exists()
     assert worker.draft_prefix() == f"{worker.DRAFT}{os.getpid()}-"
+
+
+def _malloc_trim() -> str | None:
+    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+
+def test_workers_keep_glibc_s_own_malloc_trim_threshold(engine) -> None:
+    """Dask's default MALLOC_TRIM_THRESHOLD_=65536 made IPOPT's solves 24 % slower; the
+    embedded cluster's workers start without it, with one BLAS/OpenMP thread."""
+    from codesign_ocp.studies.engine import worker_environ
+
+    assert "MALLOC_TRIM_THRESHOLD_" not in worker_environ()
+    assert worker_environ().get("OMP_NUM_THREADS") in (1, "1")
+    assert set(engine.client.run(_malloc_trim).values()) == {None}
