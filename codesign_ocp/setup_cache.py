@@ -230,12 +230,12 @@ def transcribe(problem: Problem, transcription: Mapping[str, Any]) -> Transcribe
         return TranscribedNLP(problem, **transcription)
 
     t = time.perf_counter()
-    problem.validate()  # what TranscribedNLP checks first: a reused NLP checks it too
     # a lifted NLP scales its design copies by the initial values: kept under them as well
     plain = ("transcribed", key[0], options_key(transcription))
     for k in (plain, (*plain, key[1])):
         entry = cache.get(k)
         if entry is not None:
+            problem.validate()  # what TranscribedNLP checks first: a reused NLP checks it too
             nlp = entry.rebound(problem)  # a copy: the kept entry is never handed out
             nlp.time_build_s = time.perf_counter() - t
             return nlp
