@@ -125,3 +125,84 @@ def memo(key, make: Callable[[], T]) -> T:
     if key not in _MEMO:
         _MEMO[key] = make()
     return _MEMO[key]
+
+
+# ---- shared libraries kept between processes ------------------------------------------------
+#: gcc's -Og: as fast as -O1 on CasADi's generated derivative code and compiled 8x sooner
+#: (the drone's path-constraint Hessian block: 1.7 MB of C, 6 s against 49 s)
+LIBRARY_FLAGS = ("-Og",)
+CACHE_ENV = "CODESIGN_CACHE"
+
+
+def cache_directory() -> str:
+    """Where compiled libraries are kept: ``$CODESIGN_CACHE``, else the user's cache folder."""
+    base = os.environ.get(CACHE_ENV) or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
+        "codesign_ocp",
+    )
+    path = os.path.join(base, "compiled")
+    os.makedirs(path, mode=0o700, exist_ok=True)
+    return path
+
+
+def _source(fn) -> str:
+    import casadi as ca
+
+    cg = ca.CodeGenerator(f"{fn.name()}.c", {"with_header": False})
+    cg.add(fn)
+    return cg.dump()
+
+
+def libraries(
+    functions: list, compiler: str = "gcc", flags: tuple[str, ...] = LIBRARY_FLAGS
+) -> Built[list]:
+    """Each of `functions` as a compiled shared library loaded back (``casadi.external``),
+    kept in `cache_directory` under the hash of its C code, compiler and flags: a later
+    process with the same functions loads them at once. Missing ones compile in parallel;
+    the file appears by an atomic rename, so concurrent processes never load half a
+    library. Without a compiler, with ``CODESIGN_JIT=0`` or on a compiler error: the
+    functions themselves (virtual machine) and the reason in `Built.how`."""
+    import hashlib
+    import subprocess
+
+    import casadi as ca
+
+    if not enabled():
+        return Built(functions, False, f"virtual machine ({ENV}={os.environ.get(ENV)})")
+    if shutil.which(compiler) is None:
+        return Built(functions, False, f"virtual machine (no compiler {compiler!r} found)")
+    try:
+        folder = cache_directory()
+    except OSError as e:
+        return Built(functions, False, f"virtual machine (no cache folder: {e})")
+    paths, jobs = [], []
+    for fn in functions:
+        code = _source(fn)
+        key = hashlib.sha256("\0".join([code, compiler, *flags]).encode()).hexdigest()[:24]
+        so = os.path.join(folder, f"{fn.name()}_{key}.so")
+        new = so not in paths and not os.path.exists(so)
+        paths.append(so)
+        if new:
+            fd, src = tempfile.mkstemp(suffix=".c", dir=folder)
+            with os.fdopen(fd, "w") as f:
+                f.write(code)
+            tmp = src[:-2] + ".so.tmp"
+            cmd = [compiler, "-shared", "-fPIC", *flags, "-o", tmp, src]
+            jobs.append((subprocess.Popen(cmd, stderr=subprocess.PIPE), src, tmp, so))
+    failed = ""
+    for proc, src, tmp, so in jobs:
+        _, err = proc.communicate()
+        with contextlib.suppress(OSError):
+            os.remove(src)
+        if proc.returncode == 0:
+            os.replace(tmp, so)
+        else:
+            with contextlib.suppress(OSError):
+                os.remove(tmp)
+            lines = [ln for ln in err.decode(errors="replace").splitlines() if ln.strip()]
+            failed = failed or (lines[-1][:160] if lines else f"exit {proc.returncode}")
+    if failed:
+        return Built(functions, False, f"virtual machine (compiling failed: {failed})")
+    loaded = [ca.external(fn.name(), so) for fn, so in zip(functions, paths)]
+    how = "compiled" if not jobs else f"compiled ({len(jobs)} new)"
+    return Built(loaded, True, how)

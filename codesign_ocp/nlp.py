@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .derivatives import Site, mapped_call
 from .errors import ProblemError
 from .naming import IndexTable
 from .problem import Problem, Scenario, Variable
@@ -275,6 +276,8 @@ class TranscribedNLP:
     def _assemble(self) -> None:
         pb = self.problem
         V, G = _Collector(IndexTable()), _Collector(IndexTable())
+        #: the mapped model Functions of the NLP (`derivatives.BlockDerivatives`)
+        self.sites: list[Site] = []
 
         # design variables, group by group (one block name per group); NLP position k holds
         # design variable perm[k]
@@ -475,7 +478,10 @@ class TranscribedNLP:
         hrow = (T - sc.t0) * ca.DM(frac).T
         U_eval = controls_at([(k, tau) for k in range(N) for tau in taus])
         Z_eval = Zp[:, pts.eval_cols.ravel().tolist()] if nz else ca.MX(0, n_int)
-        defect, quad = self.interval.map(N)(
+        defect, quad = mapped_call(
+            self.sites,
+            self.interval,
+            N,
             Xp[:, :N],
             Xp[:, 1:],
             Xcp,
@@ -505,7 +511,10 @@ class TranscribedNLP:
         if nz:
             X_all = ca.horzcat(Xp, Xcp)[:, pts.state_index.tolist()]
             t_cols = sc.t0 + (T - sc.t0) * ca.DM(cum[pts.interval] + frac[pts.interval] * pts.tau).T
-            res = self.g_alg.map(pts.n)(
+            (res,) = mapped_call(
+                self.sites,
+                self.g_alg,
+                pts.n,
                 X_all,
                 Zp,
                 controls_at("points"),
@@ -532,7 +541,10 @@ class TranscribedNLP:
         if path:
             fp = ca.Function("path", self._model_args, [ca.vertcat(*[c.expr for c in path])])
             t_nodes = sc.t0 + (T - sc.t0) * ca.DM(cum).T
-            val = fp.map(N + 1)(
+            (val,) = mapped_call(
+                self.sites,
+                fp,
+                N + 1,
                 Xp,
                 Zp[:, pts.grid_cols.tolist()],
                 controls_at("grid"),
@@ -544,7 +556,10 @@ class TranscribedNLP:
             if self.path_at_interior and nc:
                 t_rel = (cum[:-1, None] + frac[:, None] * tr.interior_taus[None, :]).ravel()
                 itaus = tr.interior_taus
-                val = fp.map(N * nc)(
+                (val,) = mapped_call(
+                    self.sites,
+                    fp,
+                    N * nc,
                     Xcp,
                     Zp[:, pts.interior_cols.ravel().tolist()],
                     controls_at([(k, tau) for k in range(N) for tau in itaus]),

@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from . import setup_cache
+from .derivatives import BlockDerivatives, Unsupported
 from .errors import CodesignError, ProblemError
 from .nlp import TranscribedNLP
 from .setup_cache import options_key, structure_key
@@ -131,6 +132,12 @@ DEFAULT_IPOPT = {
 }
 
 
+#: the toolkit's own solver options (not nlpsol's): how the NLP's derivatives are formed
+#: (`Solver`), dropped where an nlpsol is built without them
+OWN_OPTIONS = ("derivatives",)
+DERIVATIVES = ("casadi", "blocks", "compiled")
+
+
 def _prefixed(options: Mapping[str, Any] | None) -> dict:
     """Option names as nlpsol takes them: bare IPOPT names get the 'ipopt.' prefix."""
     casadi_keys = {
@@ -147,6 +154,7 @@ def _prefixed(options: Mapping[str, Any] | None) -> dict:
     return {
         (k if (k in casadi_keys or k.startswith("ipopt.")) else f"ipopt.{k}"): v
         for k, v in (options or {}).items()
+        if k not in OWN_OPTIONS
     }
 
 
@@ -250,6 +258,10 @@ class Solver:
     expand=False (default) keeps the NLP an MX graph of mapped SX Functions: set-up is fast and
     does not grow with an expanded graph; expand=True makes it one SX graph, slower to set up
     (derivatives of the whole graph) and faster to evaluate. benchmarks/transcription.py has both.
+    The option ``derivatives`` (without expand) chooses how the constraint Jacobian and the
+    Lagrangian Hessian are formed: ``casadi`` (CasADi's AD of the MX graph), ``blocks`` (each
+    mapped Function differentiated once in SX, `derivatives.BlockDerivatives`) or ``compiled``
+    (the same, its block Functions compiled by gcc and kept in `compiled.cache_directory`).
     """
 
     def __init__(
@@ -259,6 +271,15 @@ class Solver:
         options = dict(options or {})
         check_linear_solver(options)
         warm = options.pop("warm_start", None) or {}
+        self.derivatives = str(options.pop("derivatives", "casadi"))
+        if self.derivatives not in DERIVATIVES:
+            raise ProblemError(
+                f"solver.derivatives: one of {', '.join(DERIVATIVES)} is needed, "
+                f"got {self.derivatives!r}"
+            )
+        #: how the NLP's derivatives ran: "casadi", "blocks (virtual machine)", "compiled", ...
+        self.derivatives_how = "casadi"
+        self.time_derivatives_s = 0.0
         self.warm_options = _prefixed({**WARM_START, **dict(warm)})
         self.options = _ipopt_options(options)
         self.options.setdefault("expand", expand)
@@ -284,12 +305,13 @@ class Solver:
                 # the nlpsol keeps a reference to its callback only on the C++ side: the
                 # pair is built and cached together, so the callback lives as long as it
                 watch = _Watch(self.nlp, self._user_callback)
+                extra = self._derivative_options(opts)
                 try:
                     fn = ca.nlpsol(
                         "codesign",
                         "ipopt",
                         self.nlp.nlp_dict(),
-                        {**opts, "iteration_callback": watch},
+                        {**opts, **extra, "iteration_callback": watch},
                     )
                 except RuntimeError:
                     _name_bad_option(opts)
@@ -297,13 +319,35 @@ class Solver:
                 return fn, watch
 
             t = time.perf_counter()
-            (fn, watch), self.reused_setup = self._cached(("nlpsol", options_key(opts)), build)
+            (fn, watch), self.reused_setup = self._cached(
+                ("nlpsol", options_key(opts), self.derivatives), build
+            )
             watch.nlp, watch.user = self.nlp, self._user_callback
             self.nlp.ipopt_nonzeros = self.nlp.ipopt_nonzeros or _nonzeros(fn)
             self._solvers[warm], self._watches[warm] = fn, watch
             self.time_setup_s += time.perf_counter() - t
         self.watch = self._watches[warm]
         return self._solvers[warm]
+
+    def _derivative_options(self, opts: Mapping[str, Any]) -> dict:
+        """nlpsol's jac_g and hess_lag of the chosen `derivatives` (none: CasADi's own)."""
+        if self.derivatives == "casadi" or opts.get("expand"):
+            return {}
+        t = time.perf_counter()
+        nlp = self.nlp
+        try:
+            bd = BlockDerivatives(
+                nlp.w, nlp.P, nlp.f_obj, nlp.g, nlp.sites, compile=self.derivatives == "compiled"
+            )
+            extra = bd.options()
+        except Unsupported as e:
+            raise ProblemError(
+                f"solver.derivatives: {self.derivatives}: {e} (transcription.lift_designs: "
+                "true makes the design arguments NLP variables; or use casadi)"
+            ) from None
+        self.derivatives_how = f"blocks ({bd.how})"
+        self.time_derivatives_s = time.perf_counter() - t
+        return extra
 
     def _cached(self, what: tuple, build: Callable[[], Any]) -> tuple[Any, bool]:
         """`build()`, or inside `setup_cache.reusing` the entry of an NLP of this structure."""

@@ -12,7 +12,7 @@ import math
 import types
 import typing
 from collections.abc import Mapping
-from typing import Annotated, Any, Union
+from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, model_validator
 from pydantic.functional_validators import PlainValidator
@@ -362,6 +362,10 @@ class SolverSpec(_Model):
 
     ipopt: dict[str, OptionValue] = Field(default_factory=lambda: dict(DEFAULT_IPOPT))
     expand: bool = True
+    #: how the constraint Jacobian and Lagrangian Hessian are formed (without expand):
+    #: casadi (CasADi's AD of the NLP graph), blocks (each mapped model Function differentiated
+    #: once, in SX), compiled (blocks compiled by gcc, kept between runs)
+    derivatives: Literal["casadi", "blocks", "compiled"] = "casadi"
     #: IPOPT options of warm-started solves only (continuation, design steps), over the
     #: defaults of codesign_ocp.solver.WARM_START
     warm_start: dict[str, OptionValue] = Field(default_factory=dict)

@@ -1,0 +1,127 @@
+"""Block derivatives (codesign_ocp/derivatives.py): the constraint Jacobian and Lagrangian
+Hessian formed block by block equal CasADi's own AD of the NLP to round-off, on every kind
+of problem the transcription makes (free final time, algebraic states, path and boundary
+constraints, Mayer terms, lifted designs, node and held controls, several scenarios), and a
+solve with them takes the same IPOPT iterations to the same optimum."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from codesign_ocp import api, examples
+from codesign_ocp.cli import main
+from codesign_ocp.derivatives import BlockDerivatives, Unsupported
+from codesign_ocp.errors import ProblemError
+from codesign_ocp.models.drone.config import DroneProblemConfig
+from codesign_ocp.models.drone.flights import flight
+from codesign_ocp.models.drone.problem import build_problem as drone_problem
+from codesign_ocp.models.suspension_problem import SuspensionConfig
+from codesign_ocp.models.suspension_problem import build_problem as suspension_problem
+from codesign_ocp.nlp import TranscribedNLP
+from codesign_ocp.solver import Solver
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _drone():
+    leg = flight("codesign", (0, 10), [(10, 0, 20), (20, 5, 30)])
+    return drone_problem(DroneProblemConfig(flight=leg, N=8))
+
+
+CASES = {
+    "brachistochrone (free tf, Mayer)": lambda: (examples.brachistochrone(12), "radau", 3),
+    "cart-pole hermite-simpson": lambda: (examples.cart_pole(10), "hermite_simpson", 3),
+    "DAE legendre": lambda: (examples.dae_closed_form(6), "legendre", 2),
+    "algebraic ends trapezoidal": lambda: (examples.algebraic_ends(6), "trapezoidal", 3),
+    "rate-limited controls": lambda: (examples.rate_limited_reach(6), "radau", 3),
+    "suspension, two roads, held input": lambda: (
+        suspension_problem(SuspensionConfig(tf=0.1, rate_hz=100, hold=5)),
+        "trapezoidal",
+        3,
+    ),
+    "tethered drone": lambda: (_drone(), "radau", 3),
+}
+
+
+def _both(nlp: TranscribedNLP) -> tuple[ca.Function, ca.Function]:
+    quiet = {"ipopt.print_level": 0, "print_time": False}
+    ref = ca.nlpsol("ref", "ipopt", nlp.nlp_dict(), quiet)
+    bd = BlockDerivatives(nlp.w, nlp.P, nlp.f_obj, nlp.g, nlp.sites)
+    return ref, ca.nlpsol("blocks", "ipopt", nlp.nlp_dict(), {**quiet, **bd.options()})
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_block_derivatives_equal_casadis(case):
+    problem, scheme, degree = CASES[case]()
+    nlp = TranscribedNLP(problem, scheme, degree, lift_designs=True)
+    assert nlp.sites, "the NLP records its mapped model Functions"
+    ref, blocks = _both(nlp)
+    rng = np.random.default_rng(3)
+    x0 = np.asarray(nlp.initial_guess(), float).ravel()  # the drone's chain: finite near it
+    x = x0 * (1 + 0.05 * rng.standard_normal(x0.size)) + 0.01 * rng.standard_normal(x0.size)
+    p = np.asarray(nlp.parameter_vector(), float).ravel()
+    lam_g = rng.standard_normal(nlp.g.numel())
+    for name, args in (("nlp_jac_g", [x, p]), ("nlp_hess_l", [x, p, 0.8, lam_g])):
+        a = ref.get_function(name)(*args)
+        b = blocks.get_function(name)(*args)
+        A, B = (a[-1], b[-1]) if isinstance(a, (list, tuple)) else (a, b)
+        Ad, Bd = np.array(ca.densify(A)), np.array(ca.densify(B))
+        assert np.isfinite(Ad).all()
+        scale = max(np.abs(Ad).max(), 1e-12)
+        assert np.abs(Ad - Bd).max() <= 1e-10 * scale, f"{name} of {case}"
+        assert B.nnz() <= A.nnz()  # no structural entries beyond CasADi's
+
+
+def test_a_solve_with_block_derivatives_is_the_same_solve():
+    problem = examples.cart_pole(30)
+    ref = Solver(TranscribedNLP(problem, "radau", 3)).solve()
+    nlp = TranscribedNLP(examples.cart_pole(30), "radau", 3)
+    solver = Solver(nlp, {"derivatives": "blocks"})
+    sol = solver.solve()
+    assert ref.success and sol.success
+    assert solver.derivatives_how.startswith("blocks")
+    assert sol.iterations == ref.iterations
+    assert sol.objective == pytest.approx(ref.objective, rel=1e-9)
+
+
+def test_inputs_not_linear_in_the_variables_are_refused():
+    """Unlifted, the suspension's intervals read derived quantities of the design (nonlinear
+    in it): the block derivatives would be wrong, so they are refused with the reason."""
+    nlp = TranscribedNLP(
+        suspension_problem(SuspensionConfig(tf=0.1, rate_hz=100, hold=5)),
+        "trapezoidal",
+        lift_designs=False,
+    )
+    with pytest.raises(Unsupported, match="not linear in the NLP variables"):
+        BlockDerivatives(nlp.w, nlp.P, nlp.f_obj, nlp.g, nlp.sites)
+    with pytest.raises(ProblemError, match="solver.derivatives: blocks: .*lift_designs"):
+        Solver(nlp, {"derivatives": "blocks"}).function()
+
+
+def test_a_wrong_derivatives_option_is_exit_2_naming_the_key(capsys):
+    bad = ROOT / "problems" / "benchmarks" / "cart_pole.yaml"
+    code = main(["check", str(bad), "--set", "solver.derivatives=symbolic"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "solver.derivatives" in err and "symbolic" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_the_file_option_reaches_the_solver():
+    spec = api.load(ROOT / "problems" / "benchmarks" / "cart_pole.yaml",
+                    set={"solver.derivatives": "blocks", "solver.expand": False})  # fmt: skip
+    assert spec.solver_options["derivatives"] == "blocks"
+
+
+def test_an_objective_nonlinear_in_the_block_outputs_is_refused():
+    """The NLP's assembly is linear in the mapped Functions' outputs; an objective that is
+    not (here the square of the cart-pole's quadrature) would need terms not formed."""
+    nlp = TranscribedNLP(examples.cart_pole(6), "radau", 3)
+    bd = BlockDerivatives(nlp.w, nlp.P, nlp.f_obj**2, nlp.g, nlp.sites)
+    bd.jac_g()  # the Jacobian's chain rule holds for any glue
+    with pytest.raises(Unsupported, match="nonlinear in the block outputs"):
+        bd.hess_lag()
