@@ -23,6 +23,10 @@ of the code before it (SPEED_BEFORE) and of this tree, each in a subprocess (its
 build and solve, total without the validation, validated costs), and one search evaluation
 (simulation with sensitivities) of ground.yaml, of its two-flight search and of
 two_drones.yaml in both.
+`derivatives`: the final NLP of each file at its shipped size, its constraint Jacobian and
+Lagrangian Hessian by CasADi's AD against block derivatives (`solver.derivatives`: on the
+virtual machine, and compiled from an empty cache and from a full one): set-up and one
+evaluation of each, and the largest difference.
 Validation = the 51-segment dynamic tether and the exact switching law. The load average is
 recorded beside every timing (this machine has 2 cores, often shared).
 """
@@ -240,6 +244,60 @@ def before(rev: str = BEFORE) -> dict:
     }
 
 
+def derivatives_speed(file: str, repeats: int = 3) -> dict:
+    """The file's final NLP: nlpsol set-up and one evaluation of nlp_jac_g and nlp_hess_l
+    (best of `repeats`) with CasADi's AD and with block derivatives (virtual machine;
+    compiled from an empty cache, then from the cache), at the initial guess."""
+    import casadi as ca
+
+    from codesign_ocp.derivatives import BlockDerivatives
+    from codesign_ocp.nlp import TranscribedNLP
+
+    spec = load_problem(ROOT / "problems" / "tethered_drone" / f"{file}.yaml")
+    tr = spec.transcription
+    t = time.perf_counter()
+    nlp = TranscribedNLP(spec.problem, tr["scheme"], tr["degree"], lift_designs=True)
+    rec = {"nlp": nlp.sizes(), "time_transcribe_s": time.perf_counter() - t, "load": load()}
+    x = np.asarray(nlp.initial_guess(), float).ravel()
+    p = np.asarray(nlp.parameter_vector(), float).ravel()
+    lam = np.random.default_rng(0).standard_normal(nlp.g.numel())
+    quiet = {"ipopt.print_level": 0, "print_time": False}
+    ref = None
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ["CODESIGN_CACHE"] = cache
+        for how in ("casadi", "blocks", "compiled (empty cache)", "compiled (cached)"):
+            t = time.perf_counter()
+            opts = dict(quiet)
+            if how != "casadi":
+                bd = BlockDerivatives(nlp.w, nlp.P, nlp.f_obj, nlp.g, nlp.sites,
+                                      compile=how.startswith("compiled"))  # fmt: skip
+                opts.update(bd.options())
+            fn = ca.nlpsol("bench", "ipopt", nlp.nlp_dict(), opts)
+            row = {"setup_s": time.perf_counter() - t, "load": load()}
+            vals = []
+            for name, args in (("jac_g", [x, p]), ("hess_l", [x, p, 1.0, lam])):
+                f = fn.get_function(f"nlp_{name}")
+                best = np.inf
+                for _ in range(repeats):
+                    t = time.perf_counter()
+                    v = f(*args)
+                    best = min(best, time.perf_counter() - t)
+                row[f"{name}_s"] = best
+                vals.append(np.array(ca.densify(v[-1] if isinstance(v, (list, tuple)) else v)))
+            if ref is None:
+                ref = vals
+            else:
+                row["max_rel_difference"] = max(
+                    float(np.abs(a - b).max() / max(np.abs(a).max(), 1e-300))
+                    for a, b in zip(ref, vals)
+                )
+            rec[how] = row
+            print(f"derivatives {file} {how}: set-up {row['setup_s']:.1f} s, jac "
+                  f"{row['jac_g_s']:.3f} s, hess {row['hess_l_s']:.3f} s", flush=True)  # fmt: skip
+        os.environ.pop("CODESIGN_CACHE")
+    return rec
+
+
 SEARCH_KEYS = ("objective", "iterations", "simulations", "failed_simulations", "time_solve_s")
 
 
@@ -364,7 +422,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--files", default="ground,above_ground")
     ap.add_argument(
-        "--skip", default="", help="comma list of: speed, search, sequential, fixed, before"
+        "--skip",
+        default="",
+        help="comma list of: speed, derivatives, search, sequential, fixed, before",
     )
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/drone.json"))
     ap.add_argument("--figures", default=None, help="folder for the flight figures")
@@ -384,6 +444,11 @@ def main(argv=None) -> int:
 
     if "speed" not in skip:
         out["speed"] = speed()
+        save()
+    if "derivatives" not in skip:
+        out["derivatives"] = {
+            name: derivatives_speed(name) for name in filter(None, args.files.split(","))
+        }
         save()
     for name in filter(None, args.files.split(",")):
         out[name] = bench_file(name, skip, args.figures)

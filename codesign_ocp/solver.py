@@ -433,6 +433,7 @@ class Solver:
             res = solver(**args)
         t_solve = time.perf_counter() - t
         stats = dict(solver.stats())
+        stats["derivatives"] = self.derivatives_how
         # a solve that converged keeps its result, whatever came after its last iteration
         stopped = None if stats.get("success") else self.watch.stopped
         if stopped is not None:

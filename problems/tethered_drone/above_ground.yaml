@@ -111,9 +111,16 @@ model:
         times: [0, 40, 80, 120, 160, 200]
         waypoints: [[10, 0, 20], [30, 15, 50], [45, -10, 10], [20, 5, 40], [40, 0, 5],
                     [15, 0, 25]]
-transcription: {scheme: radau, degree: 3}
+# lift_designs: a copy of the station design per interval, tied to it (no dense design rows in
+# the Hessian; block derivatives need it: the intervals read ks(xsmax), a derived quantity)
+transcription: {scheme: radau, degree: 3, lift_designs: true}
 solver:
   expand: false
+  # derivatives compiled: each interval's Jacobian and Lagrangian Hessian formed once in SX,
+  # compiled by gcc (cached between runs under the hash of their code): the NLP over both
+  # flights takes 2.5 s an IPOPT iteration where CasADi's AD of the MX graph took 11 s
+  # (docs/results/above_ground.md; benchmarks/drone.py `derivatives`)
+  derivatives: compiled
   # linear_solver mumps: the NLP over both flights (94 928 variables) makes IPOPT 3.14.19
   # with SPRAL crash (segmentation fault) in its first factorization, before iteration 0
   # (docs/results/above_ground.md: the reproducer); MUMPS factors it, Solve_Succeeded in 40

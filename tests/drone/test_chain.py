@@ -83,7 +83,7 @@ def test_one_drone_in_the_two_drone_file_is_the_above_ground_problem():
     NLP of above_ground.yaml (same names, sizes and rest state)."""
     above = load_problem(ABOVE, [*COARSE, "model.options.nlp.flights=[codesign]"])
     fl = above.config["model"]["options"]["flights"]
-    sets = [*COARSE, "model.options.configuration.drones=1", "transcription.lift_designs=auto",
+    sets = [*COARSE, "model.options.configuration.drones=1",
             f"model.options.flights.codesign={json.dumps(fl['codesign'])}",
             f"model.options.flights.long={json.dumps(fl['long'])}"]  # fmt: skip
     one = load_problem(TWO, sets)
