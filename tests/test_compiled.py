@@ -73,3 +73,46 @@ def test_memo_builds_once_per_key():
     assert compiled.memo(("test_memo", 1), make) == 1
     assert compiled.memo(("test_memo", 1), make) == 1
     assert compiled.memo(("test_memo", 2), make) == 2
+
+
+def _blocks() -> list[ca.Function]:
+    x = ca.SX.sym("x", 3)
+    y = ca.vertcat(ca.sin(x[0]) * x[1], x[2] ** 3 / (1 + x[0] ** 2))
+    return [ca.Function("small_jac", [x], [ca.jacobian(y, x)]),
+            ca.Function("small_val", [x], [y])]  # fmt: skip
+
+
+@needs_gcc
+def test_compiled_libraries_are_kept_and_give_the_same_numbers(monkeypatch, tmp_path):
+    """`compiled.libraries`: shared libraries in the cache folder, loaded back with the virtual
+    machine's numbers; a second process (here: call) with the same functions compiles none."""
+    monkeypatch.setenv(compiled.ENV, "1")
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
+    fns = _blocks()
+    first = compiled.libraries(fns)
+    assert first.compiled and first.how == "compiled (2 new)"
+    files = sorted(p.name for p in (tmp_path / "compiled").iterdir())
+    assert len(files) == 2 and all(f.endswith(".so") for f in files)  # no sources, no .tmp
+    again = compiled.libraries(_blocks())
+    assert again.how == "compiled"
+    assert sorted(p.name for p in (tmp_path / "compiled").iterdir()) == files
+    v = np.array([0.3, -1.2, 0.7])
+    for fast, slow in zip(again.value, fns):
+        assert fast.class_name() == "External"
+        assert np.allclose(np.array(fast(v)), np.array(slow(v)), rtol=1e-13, atol=1e-15)
+
+
+def test_libraries_fall_back_to_the_virtual_machine_and_say_why(monkeypatch, tmp_path):
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
+    monkeypatch.setenv(compiled.ENV, "0")
+    off = compiled.libraries(_blocks())
+    assert not off.compiled and off.how == "virtual machine (CODESIGN_JIT=0)"
+    monkeypatch.setenv(compiled.ENV, "1")
+    none = compiled.libraries(_blocks(), compiler="/nonexistent/cc")
+    assert none.how == "virtual machine (no compiler '/nonexistent/cc' found)"
+    cc = shutil.which("false")
+    if cc is not None:
+        bad = compiled.libraries(_blocks(), compiler=cc)
+        assert bad.how.startswith("virtual machine (compiling failed: ")
+        assert not list((tmp_path / "compiled").iterdir())  # nothing half-written is left
+    assert all(f.class_name() == "SXFunction" for f in none.value)

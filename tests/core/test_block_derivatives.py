@@ -6,13 +6,14 @@ solve with them takes the same IPOPT iterations to the same optimum."""
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
 
-from codesign_ocp import api, examples
+from codesign_ocp import api, compiled, examples
 from codesign_ocp.cli import main
 from codesign_ocp.derivatives import BlockDerivatives, Unsupported
 from codesign_ocp.errors import ProblemError
@@ -125,3 +126,22 @@ def test_an_objective_nonlinear_in_the_block_outputs_is_refused():
     bd.jac_g()  # the Jacobian's chain rule holds for any glue
     with pytest.raises(Unsupported, match="nonlinear in the block outputs"):
         bd.hess_lag()
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="no gcc")
+def test_compiled_block_derivatives_equal_casadis(monkeypatch, tmp_path):
+    monkeypatch.setenv(compiled.ENV, "1")
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
+    nlp = TranscribedNLP(examples.cart_pole(8), "radau", 3)
+    bd = BlockDerivatives(nlp.w, nlp.P, nlp.f_obj, nlp.g, nlp.sites, compile=True)
+    assert bd.how.startswith("compiled")
+    quiet = {"ipopt.print_level": 0, "print_time": False}
+    ref = ca.nlpsol("ref", "ipopt", nlp.nlp_dict(), quiet)
+    fast = ca.nlpsol("fast", "ipopt", nlp.nlp_dict(), {**quiet, **bd.options()})
+    x = np.asarray(nlp.initial_guess(), float).ravel() + 0.1
+    p = np.asarray(nlp.parameter_vector(), float).ravel()
+    lam = np.linspace(-1, 1, nlp.g.numel())
+    for name, args in (("nlp_jac_g", [x, p]), ("nlp_hess_l", [x, p, 1.3, lam])):
+        a, b = ref.get_function(name)(*args), fast.get_function(name)(*args)
+        A, B = (a[-1], b[-1]) if isinstance(a, (list, tuple)) else (a, b)
+        assert np.allclose(np.array(ca.densify(A)), np.array(ca.densify(B)), rtol=1e-12, atol=1e-12)
