@@ -21,6 +21,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
+import scipy.sparse as sp
 
 from . import compiled
 
@@ -157,13 +159,63 @@ class BlockDerivatives:
         w, Yall, g = self.w, self._Yall, self.g_glue
         J = ca.jacobian(g, w)
         Gy = ca.jacobian(g, Yall)
-        start = 0
-        for Y, DJ in zip(self._Y, self._block_jacobians()):
+        blocks, lefts, start = [], [], 0
+        for s, V, Y, (jf, _, _, _) in zip(self.sites, self._V, self._Y, self._blocks):
             size = Y.numel()
-            J = J + ca.mtimes(Gy[:, start : start + size], DJ)
+            blocks.append((jf.map(s.n)(V), jf.sparsity_out(0), s.n))
+            lefts.append(Gy[:, start : start + size])
             start += size
+        J = self._assemble(J, blocks, lefts, self._JV, upper=False)
         g_val, J = self._back([g, J])
         return ca.Function("block_jac_g", [w, self.p], [g_val, J], ["x", "p"], ["g", "jac_g_x"])
+
+    def _constant(self, e: ca.MX) -> sp.csc_matrix | None:
+        """`e` as a constant sparse matrix, or None when it depends on w or p."""
+        if ca.depends_on(e, self.w) or ca.depends_on(e, self.p):
+            return None
+        val = ca.Function("constant", [self.w, self.p], [e])(0, 0)
+        return _to_scipy(ca.DM(val))
+
+    def _assemble(self, glue: ca.MX, blocks: list, lefts: list, rights: list, upper: bool):
+        """glue + sum over sites of left_c blkdiag(B_c) right_c (its upper triangle if
+        `upper`), the mapped blocks B_c given as (mapped output, block pattern, n).
+
+        With constant left and right factors (the assembly's scaling and selection) every
+        nonzero of the result is a fixed linear combination of the blocks' nonzeros: one
+        constant sparse matrix per site, formed here once, maps them to the result's nonzeros
+        (a scatter-add), instead of two sparse matrix products per site and evaluation."""
+        consts = [(self._constant(L), self._constant(R)) for L, R in zip(lefts, rights)]
+        if any(L is None or R is None for L, R in consts):
+            out = glue
+            for (B, pat, n), L, R in zip(blocks, lefts, rights):
+                out = out + ca.mtimes([L, _block_diagonal(B, pat, n), R])
+            return ca.triu(out) if upper else out
+        if upper:
+            glue = ca.triu(glue)
+        m, ncol = glue.shape
+        gsp = glue.sparsity()
+        g_rows, g_cols = (np.asarray(v, np.int64) for v in gsp.get_triplet())
+        terms = [_scatter(L, pat, n, R, upper) for (_, pat, n), (L, R) in zip(blocks, consts)]
+        keys = np.concatenate(
+            [g_cols * m + g_rows] + [c * m + r for r, c, _, _ in terms]
+        )  # column-major order: CasADi's
+        union = np.unique(keys)
+        rows, cols = union % m, union // m
+        pattern = ca.Sparsity.triplet(m, ncol, rows.tolist(), cols.tolist())
+        nnz = union.size
+        pos_glue = np.searchsorted(union, g_cols * m + g_rows)
+        select = sp.csc_matrix(
+            (np.ones(pos_glue.size), (pos_glue, np.arange(pos_glue.size))),
+            shape=(nnz, pos_glue.size),
+        )
+        total = ca.mtimes(_to_dm(select), _nonzeros(glue))
+        for (B, pat, n), (r, c, k, coef) in zip(blocks, terms):
+            M = sp.csc_matrix(
+                (coef, (np.searchsorted(union, c * m + r), k)), shape=(nnz, pat.nnz() * n)
+            )
+            M.sum_duplicates()
+            total = total + ca.mtimes(_to_dm(M), _nonzeros(B))
+        return ca.sparsity_cast(total, pattern)
 
     def hess_lag(self) -> ca.Function:
         """Function(x, p, lam_f, lam_g) -> triu(Hessian of the Lagrangian), nlpsol's signature."""
@@ -177,16 +229,14 @@ class BlockDerivatives:
             # the NLP's own assembly is linear in the block outputs (scaled defects, sums of
             # quadratures); their second derivatives through the glue are not formed here
             raise Unsupported("the objective or constraints are nonlinear in the block outputs")
-        start = 0
-        for s, V, JV, (_, hf, _, ny), Y in zip(
-            self.sites, self._V, self._JV, self._blocks, self._Y
-        ):
+        blocks, start = [], 0
+        for s, V, (_, hf, _, ny), Y in zip(self.sites, self._V, self._blocks, self._Y):
             size = Y.numel()
             M = ca.reshape(mu[start : start + size], ny, s.n)
             start += size
-            HB = _block_diagonal(hf.map(s.n)(V, M), hf.sparsity_out(0), s.n)
-            H = H + ca.mtimes([JV.T, HB, JV])
-        (H,) = self._back([ca.triu(H)])
+            blocks.append((hf.map(s.n)(V, M), hf.sparsity_out(0), s.n))
+        H = self._assemble(H, blocks, [JV.T for JV in self._JV], self._JV, upper=True)
+        (H,) = self._back([H])
         return ca.Function(
             "block_hess_lag",
             [w, self.p, lam_f, lam_g],
@@ -198,6 +248,51 @@ class BlockDerivatives:
     def options(self) -> dict:
         """nlpsol options that use these derivatives."""
         return {"jac_g": self.jac_g(), "hess_lag": self.hess_lag()}
+
+
+def _to_scipy(m: ca.DM) -> sp.csc_matrix:
+    sp_ = m.sparsity()
+    return sp.csc_matrix(
+        (np.array(m.nonzeros()), np.array(sp_.row()), np.array(sp_.colind())), shape=m.shape
+    )
+
+
+def _to_dm(m: sp.csc_matrix) -> ca.DM:
+    m = sp.csc_matrix(m)
+    m.sort_indices()
+    pattern = ca.Sparsity(m.shape[0], m.shape[1], m.indptr.tolist(), m.indices.tolist())
+    return ca.DM(pattern, m.data.tolist())
+
+
+def _nonzeros(e: ca.MX) -> ca.MX:
+    """The nonzeros of `e` as a dense column (column-major order)."""
+    return ca.sparsity_cast(e, ca.Sparsity.dense(e.nnz(), 1))
+
+
+def _scatter(
+    left: sp.csc_matrix, pattern: ca.Sparsity, n: int, right: sp.csc_matrix, upper: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The entries of left blkdiag(B, ..., B) right (n blocks of `pattern`) as (row, col,
+    k, coef): entry (row, col) gains coef times the k-th nonzero of the mapped blocks;
+    `upper`: those with row <= col only."""
+    br, bc = (np.asarray(v, np.int64) for v in pattern.get_triplet())
+    nr, nc = pattern.shape
+    blk = np.repeat(np.arange(n, dtype=np.int64), br.size)
+    a = np.tile(br, n) + blk * nr  # row of the nonzero in the block-diagonal matrix
+    b = np.tile(bc, n) + blk * nc  # its column
+    k = np.arange(a.size, dtype=np.int64)
+    L, R = sp.csc_matrix(left), sp.csr_matrix(right)
+    # every (left column a, right row b) pair: the outer product of their nonzeros
+    la, ra = np.diff(L.indptr)[a], np.diff(R.indptr)[b]
+    cnt = la * ra
+    idx = np.repeat(np.arange(a.size), cnt)
+    off = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    li = L.indptr[a][idx] + off // ra[idx]
+    ri = R.indptr[b][idx] + off % ra[idx]
+    row, col = L.indices[li].astype(np.int64), R.indices[ri].astype(np.int64)
+    coef = L.data[li] * R.data[ri]
+    keep = row <= col if upper else slice(None)
+    return row[keep], col[keep], k[idx][keep], coef[keep]
 
 
 def _stack(site: Site) -> ca.MX:
