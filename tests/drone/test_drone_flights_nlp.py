@@ -129,3 +129,15 @@ def test_bad_flights_are_exit_two_naming_the_key(value, key, capsys):
     assert main(["check", str(SHORT), "--set", f"model.options.nlp.flights={value}"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and key in err and "ground_short.yaml:" in err
+
+
+def test_long_N_sets_the_long_flights_grid_and_is_checked(capsys):
+    """nlp.long_N: the long flight's own grid (the NLP holds its limits on a coarser mesh)."""
+    pb = build_problem(two_flights(long_N=13))
+    assert [(s.name, s.N) for s in pb.scenarios] == [("codesign", 20), ("long", 13)]
+    with pytest.raises(ValueError, match="long_N: a positive integer is needed, got 0"):
+        two_flights(long_N=0)
+    code = main(["check", str(SHORT), "--set", "model.options.nlp.flights=[codesign, long]",
+                 "--set", "model.options.nlp.long_N=2.5"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "model.options.nlp.long_N" in err and "2.5" in err

@@ -16,7 +16,8 @@
   ``search_rtol`` (CVODES' relative tolerance there, 1e-6), ``search_jit`` (its simulations
   compiled by gcc, true),
   ``flights`` (the flights co-designed over as scenarios sharing the design: a list of names,
-  each mean cost weighted 1, or a mapping name: weight; ``[codesign]``).
+  each mean cost weighted 1, or a mapping name: weight; ``[codesign]``), ``long_N`` (grid
+  intervals over the long flight when the NLP flies it; default: the co-design flight's step).
 - ``validation``: ``segments`` (51), ``N`` (output intervals of the simulation), ``flight``
   (the flight of ``mode: validation``: ``long`` or ``codesign``).
 - ``quad``, ``tether``, ``station``, ``controller``, ``weights``: the physical constants, by the
@@ -67,7 +68,7 @@ _TOP = {
 _NLP = {
     "tether", "segments", "N", "sharpness", "stops", "per_station", "clearance_margin",
     "search_segments", "search_ftol", "search_rtol", "search_jit", "pulley_inertia",
-    "unwound_margin", "flights",
+    "unwound_margin", "flights", "long_N",
 }  # fmt: skip
 _VAL = {"segments", "N", "flight"}
 _CONF = {"base", "drones", "station_mass"}
@@ -251,6 +252,7 @@ def parse_options(options: dict | None) -> tuple[str, DroneProblemConfig, dict]:
             search_jit=nlp.get("search_jit", True),
             pulley_inertia=nlp.get("pulley_inertia", False),
             nlp_flights=nlp_flights,
+            long_N=nlp.get("long_N"),
         )
     except ValueError as e:
         msg = str(e)

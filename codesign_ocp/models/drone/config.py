@@ -74,6 +74,9 @@ class DroneProblemConfig:
     #: with the weight of each flight's mean cost in the objective: the co-design flight alone
     #: (default), or also the long flight, so that the design holds it by construction
     nlp_flights: dict[str, float] = field(default_factory=lambda: {"codesign": 1.0})
+    #: grid intervals over the long flight (None: the co-design flight's step): the long
+    #: flight is in the NLP to hold its limits, which a coarser grid may do at less cost
+    long_N: int | None = None
 
     def __post_init__(self) -> None:
         if self.tether_model not in TETHER_MODELS:
@@ -97,6 +100,10 @@ class DroneProblemConfig:
             )
         if not isinstance(self.search_jit, bool):
             raise ValueError(f"search_jit: true or false, got {self.search_jit!r}")
+        if self.long_N is not None and (
+            isinstance(self.long_N, bool) or not isinstance(self.long_N, int) or self.long_N < 1
+        ):
+            raise ValueError(f"long_N: a positive integer is needed, got {self.long_N!r}")
         if not self.clearance_margin >= 0:
             raise ValueError(f"clearance_margin: must be >= 0, got {self.clearance_margin}")
         if not 0 <= self.unwound_margin < self.params.station.L_tot:
@@ -133,10 +140,12 @@ class DroneProblemConfig:
         ]
 
     def grid_intervals(self, flight: Flight) -> int:
-        """The NLP's grid intervals over `flight`: ``N`` over the co-design flight, the same
-        step over any other."""
+        """The NLP's grid intervals over `flight`: ``N`` over the co-design flight, ``long_N``
+        (else the same step) over any other."""
         if flight.name == "codesign":
             return int(self.N)
+        if self.long_N is not None:
+            return int(self.long_N)
         return max(1, round(self.N * flight.duration / self.flight.duration))
 
     def tether_part(self):
