@@ -128,40 +128,66 @@ def cmd_solve(args: argparse.Namespace) -> int:
                 progress=progress,
                 **options,
             )
-        except ChildCrashed as e:  # nothing to keep but the log: written with the configuration
-            rf.write_crash_folder(
-                tmp, spec.problem.name, strategy, str(e), spec.config, args.argv,
-                {"file": str(spec.path)},
+        except ChildCrashed as e:  # no IPOPT iterate: the log, the stages that finished
+            unfinished = rf.write_unfinished_folder(
+                tmp, spec.problem, strategy, str(e), spec.config, args.argv,
+                {"file": str(spec.path)}, e.stages,
             )  # fmt: skip
             crash = e
         else:
-            crash = None
+            crash = unfinished = None
             if run.result is None:
-                if run.stopped == TERMINATED:
-                    raise Terminated
-                raise Stopped(
-                    f"{PROGRAM}: {run.stopped} before there was a result; nothing written"
-                )
-            with counting_sigint(sigterm=True):  # Ctrl-C, SIGTERM now: written all the same
-                summary = rf.write_solve_folder(
-                    tmp,
-                    run.result,
-                    spec.config,
-                    args.argv,
-                    run.result.interrupted,
-                    run.iterates,
-                    {"file": str(spec.path)},
-                    staged=False,
-                )
+                if not run.stages:  # stopped before anything finished: nothing to keep
+                    if run.stopped == TERMINATED:
+                        raise Terminated
+                    raise Stopped(
+                        f"{PROGRAM}: {run.stopped} before there was a result; nothing written"
+                    )
+                with counting_sigint(sigterm=True):  # the stages that finished, the log
+                    unfinished = rf.write_unfinished_folder(
+                        tmp, spec.problem, strategy, str(run.stopped), spec.config, args.argv,
+                        {"file": str(spec.path)}, run.stages, crashed=False,
+                    )  # fmt: skip
+            else:
+                with counting_sigint(sigterm=True):  # Ctrl-C, SIGTERM now: written all the same
+                    summary = rf.write_solve_folder(
+                        tmp,
+                        run.result,
+                        spec.config,
+                        args.argv,
+                        run.result.interrupted,
+                        run.iterates,
+                        {"file": str(spec.path)},
+                        staged=False,
+                    )
+    if unfinished is not None:
+        print_unfinished_summary(args, unfinished, out)
     if crash is not None:
+        kept = "the stages that finished, " if crash.stages else ""
         raise RunFailed(
             f"{PROGRAM}: {spec.problem.name}: {crash}, with no IPOPT iterate of the full "
-            f"problem to keep; IPOPT's log and the configuration written to {out}"
+            f"problem to keep; {kept}IPOPT's log and the configuration written to {out}"
         )
+    if unfinished is not None:
+        return EXIT_TERMINATED if run.stopped == TERMINATED else EXIT_FAILED
     print_solve_summary(args, summary, out)
     if run.stopped == TERMINATED:
         return EXIT_TERMINATED
     return EXIT_OK if summary["success"] else EXIT_FAILED
+
+
+def print_unfinished_summary(args: argparse.Namespace, s: dict, out: Path) -> None:
+    """The terminal summary of a solve that ended before the NLP's first iterate: the stages
+    that finished, and the design one of them found (a design search's)."""
+    if not s["design"]:
+        return  # a crash with nothing finished: the one line on stderr says it all
+    say(args, f"{s['problem']}: {s['status']} with {s['strategy']}, before the NLP's first "
+              "iterate")  # fmt: skip
+    say(args, "  stages     " + ", ".join(f"{g['stage']}: {g['status']}" for g in s["stages"]))
+    for name, v in s["design"].items():
+        say(args, f"  design     {name} = {v:.8g}")
+    say(args, f"  (design of {s['design_source']})")
+    say(args, f"  results    {out}")
 
 
 def refine_options(args: argparse.Namespace, spec: ProblemSpec, strategy: str) -> dict | None:
@@ -311,6 +337,9 @@ def run_design(run_dir: str, spec: ProblemSpec) -> dict[str, float]:
     except (OSError, ValueError, KeyError, TypeError):
         raise InputError(f"not a run folder with a design (no readable {rf.SUMMARY})",
                          file=run_dir, location="--design") from None  # fmt: skip
+    if not isinstance(design, dict):  # a solve that ended before anything found a design
+        raise InputError(f"the run has no design ({rf.SUMMARY}: \"design\": null)",
+                         file=run_dir, location="--design")  # fmt: skip
     names = [v.name for v in spec.problem.designs]
     for n in names:
         if not isinstance(design.get(n), (int, float)):

@@ -213,34 +213,55 @@ def write_solve_folder(
     return summary
 
 
-def write_crash_folder(
+#: the stage an unfinished run folder ends with: the NLP, which did not finish
+NLP_NOT_FINISHED = "the NLP (did not finish)"
+
+
+def write_unfinished_folder(
     folder: Path,
-    problem: str,
+    problem: Problem,
     strategy: str,
     how: str,
     config: Mapping[str, Any] | None,
     command: Sequence[str],
     extra: Mapping[str, Any] | None = None,
+    stages: Sequence[dict] = (),
+    crashed: bool = True,
 ) -> dict:
-    """What a solve whose process crashed before any IPOPT iterate leaves (the caller's
-    staged folder already holds IPOPT's log): summary.json saying so, and the configuration;
+    """What a solve that ended before any IPOPT iterate of the full problem leaves (its process
+    crashed, or was stopped and killed; the caller's staged folder already holds IPOPT's log):
+    summary.json saying so (`how` as its status), the stages that had finished (a design
+    search's, say) and a last one saying that the NLP did not finish, the design the last
+    finished stage found if one did (`design`, with `design_source` naming that stage: not a
+    converged co-design, but a start to resume from), the configuration and the design's plot;
     returns the summary."""
+    found = next((g for g in reversed(stages) if isinstance(g.get("design"), dict)), None)
+    last = {"stage": NLP_NOT_FINISHED, "status": how, "success": False, "objective": None,
+            "iterations": 0}  # fmt: skip
     summary = {
-        "problem": problem,
+        "problem": problem.name,
         "strategy": strategy,
         "status": how,
         "success": False,
-        "interrupted": False,
-        "crashed": True,
+        "interrupted": not crashed,
+        "crashed": crashed,
         "objective": None,
-        "design": None,
+        "design": None if found is None else dict(found["design"]),
+        "design_bounds": design_bounds(problem),
+        "stages": [*stages, last],
         "versions": versions(),
         "command": list(command),
         **(extra or {}),
     }
+    if found is not None:
+        summary["design_source"] = (
+            f"{found['stage']}: the design it found, not a converged co-design (the NLP after "
+            "it did not finish)"
+        )
     write_json(folder / SUMMARY, summary)
     if config is not None:
         write_config(folder, config, command)
+    write_plots(folder)
     return summary
 
 

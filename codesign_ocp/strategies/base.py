@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import inspect
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass, field
@@ -183,12 +183,43 @@ def run_strategy(
     return res
 
 
+class ReportedStages(list):
+    """A strategy's stages list that hands each stage, as it is recorded, to `STAGE_SINK`
+    (if set): a strategy run in a child process so hands its finished stages (a design
+    search's, with the design it found) to the parent, which keeps them when the child dies
+    before its result (`strategies.isolated`)."""
+
+    def append(self, stage: dict) -> None:
+        super().append(stage)
+        _report([stage])
+
+    def extend(self, stages: Iterable[dict]) -> None:
+        new = list(stages)
+        super().extend(new)
+        _report(new)
+
+    def __iadd__(self, stages: Iterable[dict]) -> ReportedStages:
+        self.extend(stages)
+        return self
+
+
+#: called with each stage a strategy records (`running_stages`), as it is recorded; the
+#: child process of `strategies.isolated.run_isolated` sets it to send the stage to its parent
+STAGE_SINK: Callable[[dict], None] | None = None
+
+
+def _report(stages: Sequence[dict]) -> None:
+    if STAGE_SINK is not None:
+        for stage in stages:
+            STAGE_SINK(stage)
+
+
 class _StageRecord:
     """The stages list of the strategy `run_strategy` is running (taken by its first
     `running_stages` call)."""
 
     def __init__(self) -> None:
-        self.stages: list[dict] = []
+        self.stages: list[dict] = ReportedStages()
         self.taken = False
 
 

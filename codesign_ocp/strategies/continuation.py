@@ -10,7 +10,9 @@ solved in stages:
    shooting over the design
    variables of a reduced model); the NLP then starts from that design and the search's
    trajectory (``guess``; else the simulation from ``x0``) instead of the initial design: the
-   NLP refines a design a cheaper method found, and all that follows is the same;
+   NLP refines a design a cheaper method found, and all that follows is the same; the search's
+   stage holds the design it found (``design``), which is kept when the NLP does not finish
+   (the solving process crashed or was killed: `strategies.isolated`);
 1. ``start``: the trajectory at the initial design — ``simulation`` (the generic CVODES
    simulation of the problem, sampled at every collocation point), ``scheme`` (the
    transcription's own equations stepped interval by interval, `stepping.scheme_guess`) or
@@ -385,8 +387,9 @@ def continuation(
     sim_params = {**params, **(start_parameters or {})}
     if design_search is not None:
         found = _design_search(problem, params)
-        stages.append(found["stage"])
         fixed = {**fixed, **found["design"]}
+        # the design it found, in its stage: what is left if the NLP after it does not finish
+        stages.append({**found["stage"], "design": dict(fixed)})
         t0 = time.perf_counter()
         if found.get("guess"):  # the search's own trajectory
             w0 = nlp.initial_guess({"__design__": fixed, **found["guess"]})

@@ -58,11 +58,11 @@ class ChildFailed(CodesignError):
 class ChildCrashed(RunFailed):
     """The child process ended on its own without a result and without an IPOPT iterate to
     keep (a segmentation fault in IPOPT's linear solver, say): `how` says how it ended,
-    `after_s` when."""
+    `after_s` when, `stages` the stages its strategy had finished (a design search's, say)."""
 
-    def __init__(self, how: str, after_s: float) -> None:
+    def __init__(self, how: str, after_s: float, stages: list[dict] | None = None) -> None:
         super().__init__(f"the solve's process {how} after {after_s:.1f} s")
-        self.how, self.after_s = how, after_s
+        self.how, self.after_s, self.stages = how, after_s, list(stages or [])
 
 
 #: what a signal that ends a process on its own means, for the one-line report of a crash
@@ -93,13 +93,16 @@ def exit_description(status: int) -> str:
 @dataclass
 class IsolatedRun:
     """What a child run gave: the result (None if it was stopped before any IPOPT iterate),
-    IPOPT's iterates as the log shows them, whether the child had to be killed, and why the
-    run was stopped (None: it ran to its end)."""
+    IPOPT's iterates as the log shows them, whether the child had to be killed, why the run
+    was stopped (None: it ran to its end), and the stages the child's strategy had finished
+    when it ended (what is left of a run stopped before any IPOPT iterate: a design
+    search's)."""
 
     result: StrategyResult | None
     iterates: list = field(default_factory=list)
     killed: bool = False
     stopped: str | None = None
+    stages: list[dict] = field(default_factory=list)
 
 
 def result_payload(res: StrategyResult) -> dict:
@@ -180,6 +183,45 @@ class IterateBuffer:
         return int(a[0]), a[2 : 2 + self.nw].copy(), a[2 + self.nw :].copy()
 
 
+#: bytes of the length in front of each message the child sends
+_FRAME = 8
+
+
+def _send(wfd: int, data: bytes) -> None:
+    """One pickled message to the parent: its length, then the pickle (so that the parent can
+    tell the messages apart, and one cut short by a kill from a whole one)."""
+    view = memoryview(len(data).to_bytes(_FRAME, "little") + data)
+    while view:
+        view = view[os.write(wfd, view) :]
+
+
+def _messages(buffer: bytearray) -> Iterator[tuple]:
+    """The whole messages at the start of `buffer` (removed from it), in order."""
+    while len(buffer) >= _FRAME:
+        n = int.from_bytes(buffer[:_FRAME], "little")
+        if len(buffer) < _FRAME + n:
+            return
+        data = bytes(buffer[_FRAME : _FRAME + n])
+        del buffer[: _FRAME + n]
+        try:
+            yield pickle.loads(data)
+        except Exception:  # noqa: BLE001 (one that does not unpickle here: as if not sent)
+            continue
+
+
+def _take(received: bytearray, chunk: bytes, on_report: Callable[[Any], None] | None):
+    """`chunk` added to what was received; each report it completes passed to `on_report`;
+    returns the child's final message if it completes it (else None)."""
+    received += chunk
+    final = None
+    for m in _messages(received):
+        if m[0] != "report":
+            final = m
+        elif on_report is not None:
+            on_report(m[1])
+    return final
+
+
 def _child(
     wfd: int,
     stop: Any,
@@ -188,7 +230,11 @@ def _child(
     limit_s: float | None,
     job: Callable[[], Any],
 ) -> None:
-    """The forked child: run the job, pickle what it gave into the pipe, exit (never returns)."""
+    """The forked child: run the job, sending each stage a strategy records as it ends
+    (("report", stage)) and then what the job gave (("ok", value) or ("error", ...)) into the
+    pipe, exit (never returns)."""
+    from . import base
+
     code = 0
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
@@ -196,17 +242,27 @@ def _child(
         # sends it): stop at the next iteration and send back the point reached
         signal.signal(signal.SIGTERM, lambda signum, frame: STOP.request(TERMINATED))
         STOP.shared, STOP.seen, STOP.sink, STOP.limit_s = stop, seen, buffer.write, limit_s
+
+        def report(stage: dict) -> None:  # a stage that does not pickle is not sent
+            try:
+                data = pickle.dumps(("report", stage), protocol=pickle.HIGHEST_PROTOCOL)
+            except (pickle.PicklingError, TypeError, AttributeError):
+                return
+            _send(wfd, data)
+
+        base.STAGE_SINK = report
         try:
             out: tuple = ("ok", job())
         except BaseException as e:  # noqa: BLE001 (everything goes back to the parent)
             out = ("error", e, traceback.format_exc())
+        base.STAGE_SINK = None
         try:
             data = pickle.dumps(out, protocol=pickle.HIGHEST_PROTOCOL)
         except Exception:  # an exception that does not pickle: its text, as a bug
             text = out[-1] if out[0] == "error" else traceback.format_exc()
             data = pickle.dumps(("error", None, text))
-        with os.fdopen(wfd, "wb") as fh:
-            fh.write(data)
+        _send(wfd, data)
+        os.close(wfd)
     except BaseException:  # noqa: BLE001 (the parent sees a child without a result)
         code = 1
     finally:
@@ -225,6 +281,7 @@ def run_in_child(
     grace_s: float = GRACE_S,
     meanwhile: Callable[[], AbstractContextManager] | None = None,
     wind_up_s: float = WIND_UP_S,
+    on_report: Callable[[Any], None] | None = None,
 ) -> tuple[tuple | None, tuple | None, str | None, str | None]:
     """Run `job()` in a forked child; returns (the child's message or None if it was killed or
     died, the last iterate of `nlp`'s size or None, the stop reason or None, how the child
@@ -235,14 +292,15 @@ def run_in_child(
     no IPOPT iterate yet (a kill would leave nothing), within `wind_up_s` (10 s at most after
     a SIGTERM); a second Ctrl-C or SIGTERM kills it at once. A plain `os.fork`, not
     multiprocessing: it also works from a daemonic process (a worker of a pool, of a study
-    engine).
+    engine). `on_report(stage)`: called here with each stage the child's strategy records, as
+    it is recorded (`base.STAGE_SINK`): what a child that dies before its result has done.
 
     The message is ("ok", value) or ("error", exception or None, traceback text)."""
     ctx = mp.get_context("fork")  # shared memory that a fork shares
     stop, seen = ctx.RawValue("i", 0), ctx.RawValue("i", 0)
     buffer = IterateBuffer(ctx, nlp)
     deadline = None if time_limit_s is None else time.monotonic() + float(time_limit_s)
-    reason, asked_at, chunks, ended = None, None, [], False
+    reason, asked_at, received, ended, message = None, None, bytearray(), False, None
     with counting_sigint(sigterm=True) as sigint:
         sys.stdout.flush()
         sys.stderr.flush()
@@ -260,7 +318,7 @@ def run_in_child(
                         if not chunk:  # the child closed the pipe: it sent all it will send
                             ended = True
                             break
-                        chunks.append(chunk)
+                        message = _take(received, chunk, on_report) or message
                         continue
                     now = time.monotonic()
                     if reason is None and sigint.terminated:
@@ -283,6 +341,10 @@ def run_in_child(
             if not ended:
                 os.kill(pid, signal.SIGKILL)
             _, status = os.waitpid(pid, 0)
+            while not ended and select.select([rfd], [], [], 0)[0]:  # what it wrote before
+                chunk = os.read(rfd, 1 << 20)
+                ended = not chunk
+                message = _take(received, chunk, on_report) or message
             if reason is None and sigint.terminated:  # came as the child sent its result
                 reason = TERMINATED
         except BaseException:  # SIGTERM, say: the child goes too
@@ -294,12 +356,6 @@ def run_in_child(
             raise
         finally:
             os.close(rfd)
-    message = None
-    if ended and chunks:
-        try:
-            message = pickle.loads(b"".join(chunks))
-        except Exception:  # noqa: BLE001 (cut short: the child died while writing)
-            message = None
     died = exit_description(status) if message is None and reason is None else None
     return message, buffer.read(), reason, died
 
@@ -347,14 +403,20 @@ def run_isolated(
 
     if log_path is not None:
         Path(log_path).write_text("", encoding="utf-8")
+    stages: list[dict] = []  # what the child's strategy finished, as it finished it
     message, last, reason, died = run_in_child(
-        job, nlp, time_limit_s, grace_s, following if log_path is not None else None
+        job,
+        nlp,
+        time_limit_s,
+        grace_s,
+        following if log_path is not None else None,
+        on_report=stages.append,
     )
     if message is not None and message[0] == "ok":
         res = result_from_payload(nlp, message[1], transcription)
         if res.interrupted and reason is None:  # the child alone was sent SIGTERM
             reason = res.solution.status
-        return IsolatedRun(res, iterates, False, reason if res.interrupted else None)
+        return IsolatedRun(res, iterates, False, reason if res.interrupted else None, stages)
     if message is not None:
         _, error, text = message
         if isinstance(error, BaseException) and not isinstance(error, KeyboardInterrupt):
@@ -363,9 +425,9 @@ def run_isolated(
             raise error
         raise ChildFailed(f"the strategy failed in its process:\n{text}")
     if died is not None and last is None:
-        raise ChildCrashed(died, time.perf_counter() - t0)
+        raise ChildCrashed(died, time.perf_counter() - t0, stages)
     if last is None:
-        return IsolatedRun(None, iterates, True, reason)
+        return IsolatedRun(None, iterates, True, reason, stages)
     if died is not None:  # a crash after IPOPT iterated: its last iterate, marked
         reason = f"{died} after {time.perf_counter() - t0:.1f} s"
     it, w, p = last
@@ -384,11 +446,11 @@ def run_isolated(
         time_solve_s=time.perf_counter() - t0,
         interrupted=True,
     )
-    res = interrupted_result(name, sol, reason)
-    res.stages[0]["stage"] = (
+    res = interrupted_result(name, sol, reason, stages)
+    res.stages[-1]["stage"] = (
         "crashed (its last IPOPT iterate)"
         if died is not None
         else "stopped (the solve did not answer; its last iterate)"
     )
     res.time_s = time.perf_counter() - t0
-    return IsolatedRun(res, iterates, died is None, reason)
+    return IsolatedRun(res, iterates, died is None, reason, stages)

@@ -39,6 +39,10 @@ def test_a_crash_before_any_iterate_is_one_line_and_keeps_the_log(workdir, monke
     assert s["status"].startswith("the solve's process crashed (SIGSEGV")
     assert (run / rf.IPOPT_LOG).is_file() and (run / "config.resolved.yaml").is_file()
     assert temp_leftovers(workdir) == []
+    assert s["stages"][-1]["stage"] == rf.NLP_NOT_FINISHED  # nothing finished before it
+    # such a folder has no design to simulate: one line, exit 2 (it was an internal error)
+    assert main(["simulate", CART_POLE, "--design", str(run)]) == 2
+    assert "the run has no design" in one_error_line(capsys.readouterr().err)
 
 
 def test_a_crash_after_iterations_writes_the_last_iterate_marked(workdir, monkeypatch):
