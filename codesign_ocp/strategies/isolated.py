@@ -11,6 +11,13 @@ from the last IPOPT iterate of the full problem, which the child copies into sha
 every iteration. The parent's own NLP (the same problem and transcription) turns what comes
 back into a `StrategyResult`.
 
+The child also hands each stage its strategy records (`base.running_stages`) to the parent as
+the stage ends (a design search of minutes, with the design it found): messages on the same
+pipe as the result, each framed by its length. A child that dies before its result leaves
+those stages (`IsolatedRun.stages`, `ChildCrashed.stages`), kept in front of its last IPOPT
+iterate, or, without one, in a run folder of their own (`report.run_folder.
+write_unfinished_folder`).
+
 Used by `codesign solve`; any caller that wants a bounded, interruptible strategy run (a study
 engine, say) can call it the same way.
 """
