@@ -186,7 +186,7 @@ def print_unfinished_summary(args: argparse.Namespace, s: dict, out: Path) -> No
     say(args, "  stages     " + ", ".join(f"{g['stage']}: {g['status']}" for g in s["stages"]))
     for name, v in s["design"].items():
         say(args, f"  design     {name} = {v:.8g}")
-    say(args, f"  (design of {s['design_source']})")
+    say(args, f"  (the design of {s['design_source']})")
     say(args, f"  results    {out}")
 
 

@@ -255,8 +255,8 @@ def write_unfinished_folder(
     }
     if found is not None:
         summary["design_source"] = (
-            f"{found['stage']}: the design it found, not a converged co-design (the NLP after "
-            "it did not finish)"
+            f"stage {found['stage']!r}: the design it found, not a converged co-design (the "
+            "NLP after it did not finish)"
         )
     write_json(folder / SUMMARY, summary)
     if config is not None:

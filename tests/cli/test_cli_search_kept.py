@@ -61,7 +61,7 @@ def assert_search_kept(s: dict, status: str) -> None:
     """The search's stage and design in the summary, then the NLP's, unfinished, `status`."""
     assert s["success"] is False and s["objective"] is None
     assert s["design"] == SEARCHED
-    assert s["design_source"].startswith(SEARCH_STAGE + ": the design it found, not a converged")
+    assert s["design_source"].startswith(f"stage {SEARCH_STAGE!r}: the design it found, not a")
     names = [g["stage"] for g in s["stages"]]
     assert names[0] == SEARCH_STAGE and names[-1] == rf.NLP_NOT_FINISHED
     search = s["stages"][0]
