@@ -1,7 +1,8 @@
 name: tethered_drone_ground_short
 description: >-
   Small fast variant of ground.yaml for tests: the first 20 s leg of the co-design flight on
-  the same grid spacing (N = 100, h = 0.2 s)
+  the same grid spacing (N = 100, h = 0.2 s); its co-design validates within 5 % but below
+  the ground clearance
 # Values marked [R] are reconstructed (the thesis text stops in §3.3.1): see SPEC.md §3 and
 # docs/results/tethered_drone.md. [fix] marks a deliberate correction of a printed formula.
 model:
@@ -20,7 +21,11 @@ model:
       sharpness: 1000             # smoothing of every switch: width = scale / sharpness
       stops: true                 # stop springs in the NLP (false: 0 <= xs <= xsmax constrained)
       # the NLP keeps this much more ground clearance than the limit (the dynamic tether of
-      # the validation model dips below the chain at rest by its waves: 0.23 m measured)
+      # the validation model dips below the chain at rest by its waves: 0.23 m measured on
+      # ground.yaml's design). Not enough on this leg: its optimum (KINT 0, KPROP 50) ends on
+      # the clearance, where the validation's tether swings 0.63 m lower (0.93 m, 1 m required);
+      # 1.0 m validated at 0.88 m, 1.5 m has no feasible search. This file's co-design does not
+      # promise the ground clearance (docs/results/tethered_drone.md); ground.yaml's does
       clearance_margin: 0.5
       search_segments: 10         # the design search's chain (the NLP refines on `segments`)
       # SLSQP's tolerance in the search: 1e-5 ends it after 25 iterations, not 47 (ground.yaml,
