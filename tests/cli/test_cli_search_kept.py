@@ -34,11 +34,13 @@ SEARCH_STAGE = "design search: test"
 def searched_then(monkeypatch, nlp_solve, search_waits_for_stop: bool = False) -> None:
     """Register the strategy `searched`: continuation with an instant design search, whose
     NLP solves run `nlp_solve` (in the child, which is forked from this process).
-    `search_waits_for_stop`: the search ends when it sees a stop request (a time limit
-    passing during the search, as the drone's search ends between two simulations)."""
+    `search_waits_for_stop`: the search ends when it sees the parent's stop request (a time
+    limit passing during the search, as the drone's search ends between two simulations; the
+    parent's request, not the child's own deadline, so that the parent has its reason before
+    the child goes on)."""
 
     def search(parameters):
-        while search_waits_for_stop and STOP.check() is None:
+        while search_waits_for_stop and not STOP.shared.value:
             time.sleep(0.01)
         stage = {"stage": SEARCH_STAGE, "status": "done", "success": True, "objective": 4.08}
         return {"design": dict(SEARCHED), "stage": {**stage, "iterations": 7, "simulations": 9}}
