@@ -179,14 +179,15 @@ def cmd_solve(args: argparse.Namespace) -> int:
 def print_unfinished_summary(args: argparse.Namespace, s: dict, out: Path) -> None:
     """The terminal summary of a solve that ended before the NLP's first iterate: the stages
     that finished, and the design one of them found (a design search's)."""
-    if not s["design"]:
+    if len(s["stages"]) < 2:
         return  # a crash with nothing finished: the one line on stderr says it all
     say(args, f"{s['problem']}: {s['status']} with {s['strategy']}, before the NLP's first "
               "iterate")  # fmt: skip
     say(args, "  stages     " + ", ".join(f"{g['stage']}: {g['status']}" for g in s["stages"]))
-    for name, v in s["design"].items():
+    for name, v in (s["design"] or {}).items():
         say(args, f"  design     {name} = {v:.8g}")
-    say(args, f"  (the design of {s['design_source']})")
+    if s["design"]:
+        say(args, f"  (the design of {s['design_source']})")
     say(args, f"  results    {out}")
 
 

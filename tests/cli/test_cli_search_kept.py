@@ -142,3 +142,25 @@ def test_the_searched_design_restarts_a_simulation_and_a_solve(workdir, monkeypa
     assert main(["solve", ACTUATOR, *grid(20), "--set", f"design.b.init={b}", "--quiet",
                  "--out", "again"]) == 0  # fmt: skip
     assert summary(workdir / "again")["design"]["b"] == pytest.approx(2**0.5, rel=1e-2)
+
+
+def test_a_stage_without_a_design_is_kept_and_said(workdir, monkeypatch, capsys):
+    """Any strategy's finished stages are kept the same way (here one that found no design):
+    the folder has them and no design, and the terminal says what happened."""
+    from codesign_ocp.strategies.base import running_stages
+
+    def staged_then_pressed_twice(problem, transcription, solver_options, **_):
+        running_stages().append({"stage": "warm-up", "status": "done", "success": True,
+                                 "objective": None, "iterations": 0})  # fmt: skip
+        ctrl_c()
+        time.sleep(0.5)
+        ctrl_c()
+        stuck()
+
+    monkeypatch.setitem(STRATEGIES, "staged", staged_then_pressed_twice)
+    assert main(["solve", ACTUATOR, *grid(20), "--strategy", "staged"]) == 1
+    out = capsys.readouterr().out
+    assert "actuator_sizing: interrupted with staged, before the NLP's first iterate" in out
+    s = summary(workdir / "runs" / "actuator_sizing")
+    assert s["design"] is None and "design_source" not in s and s["status"] == "interrupted"
+    assert [g["stage"] for g in s["stages"]] == ["warm-up", rf.NLP_NOT_FINISHED]
