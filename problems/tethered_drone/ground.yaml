@@ -102,9 +102,15 @@ model:
         times: [0, 40, 80, 120, 160, 200]
         waypoints: [[10, 0, 20], [30, 15, 45], [40, -10, 55], [20, 5, 30], [35, 0, 50],
                     [15, 0, 20]]
-transcription: {scheme: radau, degree: 3}
+# lift_designs: a copy of the station design per interval, tied to it (no dense design rows in
+# the Hessian; block derivatives need it: the intervals read ks(xsmax), a derived quantity)
+transcription: {scheme: radau, degree: 3, lift_designs: true}
 solver:
   expand: false
+  # derivatives compiled: each interval's Jacobian and Lagrangian Hessian formed once in SX and
+  # compiled by gcc (kept between runs): the final NLP's 9 iterations take 16.5 s where they
+  # took 24.1 s (SPRAL is most of what is left), the same optimum (J 3.374826)
+  derivatives: compiled
   # linear_solver spral: MUMPS (IPOPT's default) reports the KKT matrix of this 60 s NLP
   # numerically singular (INFO(1) = -10) at the very first iteration for every Hessian
   # perturbation up to 1e20 (the Restoration_Failed of earlier runs); SPRAL, in the same IPOPT
