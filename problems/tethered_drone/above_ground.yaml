@@ -31,6 +31,9 @@ model:
       # (docs/results/above_ground.md). `--set model.options.nlp.flights=[codesign]`: the 60 s
       # co-design alone (then with linear_solver spral, below)
       flights: [codesign, long]
+      long_N: 400                 # the 200 s flight on 400 intervals (h = 0.5 s): the same
+                                  # validated design as at h = 0.2 s (4.5291 / 1.8655 within
+                                  # limits) from an NLP of 55 k variables instead of 103 k
       segments: 51                # lumped segments of the NLP tether (Table 3.2)
       N: 300                      # grid intervals over 60 s (h = 0.2 s)
       sharpness: 1000             # smoothing of every switch: width = scale / sharpness
