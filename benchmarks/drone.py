@@ -283,12 +283,12 @@ def derivatives_speed(file: str, repeats: int = 3) -> dict:
                     v = f(*args)
                     best = min(best, time.perf_counter() - t)
                 row[f"{name}_s"] = best
-                vals.append(np.array(ca.densify(v[-1] if isinstance(v, (list, tuple)) else v)))
+                vals.append(ca.DM(v[-1] if isinstance(v, (list, tuple)) else v))
             if ref is None:
                 ref = vals
             else:
                 row["max_rel_difference"] = max(
-                    float(np.abs(a - b).max() / max(np.abs(a).max(), 1e-300))
+                    float(ca.norm_inf(a - b)) / max(float(ca.norm_inf(a)), 1e-300)
                     for a, b in zip(ref, vals)
                 )
             rec[how] = row

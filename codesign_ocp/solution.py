@@ -347,6 +347,7 @@ class Solution:
             "time_build_s": self.time_build_s,
             "time_solve_s": self.time_solve_s,
             "transcription": repr(self.nlp.transcription),
+            "derivatives": self.stats.get("derivatives", "casadi"),
             "final_times": {n: tr.tf for n, tr in self.scenarios.items()},
             "max_violation": self.max_violation,
             "max_violation_by_group": self.max_violation_by_group(),

@@ -85,6 +85,8 @@ def test_a_solve_with_block_derivatives_is_the_same_solve():
     sol = solver.solve()
     assert ref.success and sol.success
     assert solver.derivatives_how.startswith("blocks")
+    assert sol.to_dict()["derivatives"] == solver.derivatives_how  # summary.json says it
+    assert ref.to_dict()["derivatives"] == "casadi"
     assert sol.iterations == ref.iterations
     assert sol.objective == pytest.approx(ref.objective, rel=1e-9)
 
