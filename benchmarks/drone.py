@@ -49,6 +49,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from codesign_ocp.errors import RunFailed  # noqa: E402
 from codesign_ocp.io.loader import load_problem  # noqa: E402
 from codesign_ocp.models.drone.component import parse_options  # noqa: E402
 from codesign_ocp.models.drone.shooting import sequential_design, single_shooting  # noqa: E402
@@ -396,10 +397,20 @@ def bench_file(name: str, skip: set, figures: str | None) -> dict:
         out["fixed_thresholds"] = {"initial": validated(fcfg.initial_design_vector(), fcfg)}
         print(f"{name}: fixed thresholds, initial design: "
               f"{brief(out['fixed_thresholds']['initial'])}", flush=True)  # fmt: skip
-        out["fixed_thresholds"]["codesign"], _ = codesign(fspec, fcfg)
-        fc = out["fixed_thresholds"]["codesign"]
-        print(f"{name}: co-design with fixed thresholds: {fc['status']}, "
-              f"{fc['time_total_s']:.0f} s; {brief(fc['validated'])}", flush=True)  # fmt: skip
+        t = time.perf_counter()
+        try:
+            out["fixed_thresholds"]["codesign"], _ = codesign(fspec, fcfg)
+        except RunFailed as e:  # a failure is a result: recorded, the benchmark goes on
+            out["fixed_thresholds"]["codesign"] = {
+                "error": str(e),
+                "time_s": time.perf_counter() - t,
+                "load": load(),
+            }
+            print(f"{name}: co-design with fixed thresholds failed: {e}", flush=True)
+        else:
+            fc = out["fixed_thresholds"]["codesign"]
+            print(f"{name}: co-design with fixed thresholds: {fc['status']}, "
+                  f"{fc['time_total_s']:.0f} s; {brief(fc['validated'])}", flush=True)  # fmt: skip
     if figures:
         figure_set(name, cfg, design, out, figures)
     return out

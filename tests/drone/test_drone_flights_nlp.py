@@ -141,3 +141,30 @@ def test_long_N_sets_the_long_flights_grid_and_is_checked(capsys):
                  "--set", "model.options.nlp.long_N=2.5"])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 2 and "model.options.nlp.long_N" in err and "2.5" in err
+
+
+def test_a_searched_design_that_does_not_fly_a_flight_is_one_clear_failure(monkeypatch):
+    """The continuation's search hook: when the searched design's trajectory on a flight of
+    the NLP stops (the tether unwound on the long flight, say), the NLP has no start there;
+    RunFailed (one line, exit 1) names the design, the flight and why, not a traceback."""
+    from codesign_ocp.errors import RunFailed
+    from codesign_ocp.models.drone import shooting
+
+    cfg = two_flights()
+    found = shooting.StagedResult(
+        dict(zip(cfg.design_names(), cfg.initial_design_vector())), 1.0, False,
+        [{"stage": "single shooting", "status": "Positive directional derivative."}],
+    )  # fmt: skip
+    real = shooting.closed_loop_trajectory
+
+    def fails_long(cfg_, d, k, flight=None):
+        if flight is not None and flight.name == "long":
+            raise RuntimeError("tether unwound past L_tot = 100 m at t = 17.6 s")
+        return real(cfg_, d, k, flight=flight)
+
+    monkeypatch.setattr(shooting, "closed_loop_trajectory", fails_long)
+    with pytest.raises(RunFailed) as e:
+        shooting.shooting_search(cfg, {}, found=found)
+    msg = str(e.value)
+    assert "\n" not in msg and "does not fly the long flight" in msg
+    assert "tether unwound past L_tot = 100 m at t = 17.6 s" in msg and "xsmax = 0.5" in msg

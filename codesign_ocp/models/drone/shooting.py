@@ -21,6 +21,7 @@ from scipy.optimize import minimize
 
 from ... import compiled
 from ...casadi_messages import kept_messages, reason
+from ...errors import RunFailed
 from ...stopping import STOP
 from . import station, tether
 from .config import DroneProblemConfig, rest_state
@@ -486,7 +487,14 @@ def shooting_search(
     )
     guess = {}
     for fl, _, _ in cfg.nlp_flight_grid():  # each flight of the NLP: its own trajectory
-        t, X, Z = closed_loop_trajectory(cfg, d, k, flight=fl)
+        try:
+            t, X, Z = closed_loop_trajectory(cfg, d, k, flight=fl)
+        except RuntimeError as e:  # the search ended where a flight fails: no start for it
+            design = ", ".join(f"{n} = {v:.6g}" for n, v in res.design.items())
+            raise RunFailed(
+                f"design search ({res.stages[0]['status'].rstrip('.')}): its design ({design}) "
+                f"does not fly the {fl.name} flight: {e}; the NLP has no start there"
+            ) from None
         traj = dict(zip(loop.state_names, X)) | dict(zip(loop.unknown_names, Z))
         guess[fl.name] = {n: (t, v) for n, v in traj.items()}
     return {
