@@ -44,9 +44,10 @@ def test_check_prints_sizes(workdir, capsys):
     assert list(workdir.iterdir()) == []  # check writes nothing
 
 
-#: shipped files checked on a coarser grid: above_ground.yaml's NLP over both flights (95 k
-#: variables) takes minutes to build; N = 30 keeps both flights (30 + 100 intervals)
-CHECK_SETS = {"above_ground.yaml": ["--set", "model.options.nlp.N=30"]}
+#: shipped files checked on a coarser grid: the NLPs over both flights (55 k and 106 k
+#: variables) take a minute to build; N = 30 and long_N = 100 keep both flights
+COARSE_FLIGHTS = ["--set", "model.options.nlp.N=30", "--set", "model.options.nlp.long_N=100"]
+CHECK_SETS = {"above_ground.yaml": COARSE_FLIGHTS, "two_drones.yaml": COARSE_FLIGHTS}
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=[f"{p.parent.name}/{p.stem}" for p in SHIPPED])

@@ -64,8 +64,9 @@ def test_nlp_sizes_and_names():
 def test_yaml_files_load(capsys):
     assert main(["check", str(GROUND)]) == 0
     assert main(["check", str(SHORT)]) == 0
-    # both flights, on a coarse grid (the shipped N = 300 + 1000 takes minutes to build)
-    above = ["check", str(GROUND.parent / "above_ground.yaml"), "--set", "model.options.nlp.N=30"]
+    # both flights, on a coarse grid (the shipped N = 300 + 400 takes a minute to build)
+    above = ["check", str(GROUND.parent / "above_ground.yaml"), "--set", "model.options.nlp.N=30",
+             "--set", "model.options.nlp.long_N=100"]  # fmt: skip
     assert main(above) == 0
     out = capsys.readouterr().out
     assert "16 states, 3 algebraics" in out
