@@ -28,6 +28,11 @@ model:
       tether: quasi_static
       segments: 51                # lumped segments of the NLP tether (Table 3.2)
       N: 300                      # grid intervals over 60 s (h = 0.2 s)
+      # both flights as scenarios sharing the design (as above_ground.yaml): a design
+      # co-designed on the 60 s flight alone puts tether 1 on the ground or runs tether 2 out
+      # on the 200 s one (docs/results/two_drones.md)
+      flights: [codesign, long]
+      long_N: 400                 # the 200 s flight at h = 0.5 s: 106 k NLP variables, not 198 k
       per_station: false          # one design shared by both stations (SPEC §5)
       sharpness: 1000             # smoothing of every switch: width = scale / sharpness
       stops: true                 # stop springs in the NLP (false: 0 <= xs <= xsmax constrained)
@@ -96,7 +101,11 @@ model:
       # so that XII(lt) <= 0.95 xsmax; false: the fixed thresholds of §3 (the malfunction)
       adaptive_thresholds: true
     weights: {wp: 1.0, wF: 1.0, wT: 0.1}   # [R] SPEC §3.4
-    initial_design: {xsmax: 0.5, r: 0.1, KINT: 2.0, KPROP: 10.0, XI: 0.15, XII: 0.35}  # [R]
+    # the single drone's co-design over both of its flights (above_ground.yaml) as the start:
+    # from SPEC's initial design [R] {xsmax: 0.5, r: 0.1, KINT: 2, KPROP: 10, XI: 0.15,
+    # XII: 0.35} the search over both two-drone flights ends on incompatible constraints
+    # (5 of 18 simulations failed; docs/results/two_drones.md)
+    initial_design: {xsmax: 0.999, r: 0.0303, KINT: 0.663, KPROP: 10.14, XI: 0.02, XII: 0.154}
     flights:                      # [R] SPEC §5 (Fig. 1.12, 5.4)
       codesign:
         times: [0, 20, 40, 60]
@@ -117,16 +126,17 @@ model:
 transcription: {scheme: radau, degree: 3, lift_designs: true}
 solver:
   expand: false
-  # linear_solver spral: MUMPS (IPOPT's default) reports the KKT matrix of this 60 s NLP
-  # numerically singular (INFO(1) = -10) at the very first iteration for every Hessian
-  # perturbation up to 1e20 (the Restoration_Failed of earlier runs); SPRAL, in the same IPOPT
-  # build, factors it and solves the fixed-design NLP in 4 iterations. Run with
-  # OMP_NUM_THREADS=1 on a shared machine (SPRAL is OpenMP-parallel).
+  # derivatives compiled: each interval's Jacobian and Lagrangian Hessian formed once in SX and
+  # compiled by gcc, kept between runs (docs/architecture.md)
+  derivatives: compiled
+  # linear_solver mumps: SPRAL crashes in its factorization from about 47 k variables
+  # (docs/results/above_ground.md); MUMPS factors the two-flight NLP (on the 60 s NLP alone it
+  # reported the KKT matrix singular, where SPRAL worked)
   # bound_push, bound_frac, mu_init: every solve of this problem starts from a good point (the
   # design search's trajectory): IPOPT's default bound push (1 % of a range) would move the
   # design variables that the search left at their bounds and break that start (as in
   # above_ground.yaml; mu_init 1e-6 from a searched design with variables at their bounds)
-  ipopt: {tol: 1.0e-6, max_iter: 1000, linear_solver: spral, bound_push: 1.0e-8,
+  ipopt: {tol: 1.0e-6, max_iter: 1000, linear_solver: mumps, bound_push: 1.0e-8,
           bound_frac: 1.0e-8, mu_init: 1.0e-6}
 # The NLP is solved in warm-started stages (codesign_ocp/strategies/continuation.py): first the
 # problem's own design search (`design_search: hook`: single shooting over the six design

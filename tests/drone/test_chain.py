@@ -83,7 +83,7 @@ def test_one_drone_in_the_two_drone_file_is_the_above_ground_problem():
     NLP of above_ground.yaml (same names, sizes and rest state)."""
     above = load_problem(ABOVE, [*COARSE, "model.options.nlp.flights=[codesign]"])
     fl = above.config["model"]["options"]["flights"]
-    sets = [*COARSE, "model.options.configuration.drones=1",
+    sets = [*COARSE, "model.options.configuration.drones=1", "model.options.nlp.flights=[codesign]",
             f"model.options.flights.codesign={json.dumps(fl['codesign'])}",
             f"model.options.flights.long={json.dumps(fl['long'])}"]  # fmt: skip
     one = load_problem(TWO, sets)
@@ -262,12 +262,14 @@ def test_bad_chain_input_is_exit_two_naming_the_key(override, key, capsys):
 
 @pytest.mark.slow
 def test_two_drone_codesign_converges_and_validates_on_the_codesign_flight(tmp_path):
-    """Issue 11: `codesign solve two_drones.yaml` (the design search with its rest start per
-    trial design, then the NLP from its trajectory) reaches Solve_Succeeded; the design
-    re-simulated with 51 dynamic segments per tether and the exact law is within limits and
-    within 5 % of the NLP's cost on the co-design flight, and far better than the initial
-    design (292.5: drone 1 dragged 15 m off its reference). The long flight is not asserted:
-    docs/results/two_drones.md reports where this design leaves its limits there."""
+    """Issue 11: `codesign solve two_drones.yaml` (over both flights: the design search from
+    the single drone's two-flight design, then the NLP from its trajectory) reaches
+    Solve_Succeeded; the design re-simulated with 51 dynamic segments per tether and the exact
+    law is within limits and within 5 % of the NLP's cost on the co-design flight, better
+    there than its start (8.11, off limits: clearance 0.50 m) and far better than SPEC's
+    initial design (292.5: drone 1 dragged 15 m off its reference). The long flight's ground
+    clearance is not asserted: docs/results/two_drones.md reports the NLP's design laying a
+    tether on the ground at t = 128-129 s of it (every other limit held)."""
     from codesign_ocp.models.drone.validation import validate
 
     out = tmp_path / "run"
@@ -278,4 +280,9 @@ def test_two_drone_codesign_converges_and_validates_on_the_codesign_flight(tmp_p
     assert v["segments"] == 51 and v["law"] == "exact" and v["within_limits"]
     assert abs(v["relative_difference"]) < 0.05
     _, cfg, _ = parse_options(load_problem(TWO).config["model"]["options"])
-    assert v["cost"] < 0.05 * validate(cfg.initial_design_vector(), cfg)["cost"]
+    fl = cfg.flights()["codesign"]
+    assert v["cost"] < validate(cfg.initial_design_vector(), cfg, fl)["cost"]
+    assert v["cost"] < 0.05 * validate(D0, cfg, fl)["cost"]
+    long = s["validation"]["long"]
+    assert long["completed"]
+    assert all(lim["ok"] for k, lim in long["limits"].items() if k != "ground_clearance")
