@@ -24,6 +24,7 @@ import numpy as np
 
 from .derivatives import Site, mapped_call
 from .errors import ProblemError
+from .intervals import output_ranges
 from .naming import IndexTable
 from .problem import Problem, Scenario, Variable
 from .transcription import Transcription, make_transcription
@@ -271,6 +272,17 @@ class TranscribedNLP:
         mag = np.abs(np.concatenate([d0, np.array(self.derived(d0, p0)).ravel()]))
         mag[: self.nd] = self.d_scale
         self._static_scale = np.where(np.isfinite(mag) & (mag > 1e-12), mag, 1.0)
+        # bounds of the copies (lifted): a derived quantity's enclosure over the design box
+        # for any parameter values (they change without a rebuild); a design's copy is free,
+        # its link is linear, so a step keeps it equal to the design inside the design's bounds
+        lo, hi = np.full(mag.size, -np.inf), np.full(mag.size, np.inf)
+        rows = self.nd + np.asarray(self.derived.sparsity_out(0).row(), int)
+        lo[rows], hi[rows] = output_ranges(
+            self.derived,
+            [_vals(self.designs, "lb"), np.full(self.np_, -np.inf)],
+            [_vals(self.designs, "ub"), np.full(self.np_, np.inf)],
+        )
+        self._static_bounds = (lo, hi)
 
     # ---- assembly -----------------------------------------------------------------------
     def _assemble(self) -> None:
@@ -666,10 +678,11 @@ class TranscribedNLP:
         m = used.size
         t_blocks = grid[np.arange(nb) * M]
         C = ca.MX.sym(f"S_{sc.name}", m, nb)
+        lo, hi = (np.tile(b[used], nb) for b in self._static_bounds)
         s_sl = V.add(
             C,
-            -np.inf,
-            np.inf,
+            lo,
+            hi,
             np.tile(scale, nb),
             "design_copies",
             np.tile(comp, nb),
