@@ -108,6 +108,7 @@ def _pow(x: float, n: float) -> float:
         return INF if x > 0 or int(n) % 2 == 0 else -INF
 
 
+_LOGICAL = (ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE, ca.OP_AND, ca.OP_OR)
 _exp = _monotone(_safe(math.exp, INF))
 _UNARY: dict[int, Callable[[Interval], Interval]] = {
     ca.OP_ASSIGN: lambda a: a,
@@ -123,16 +124,21 @@ _UNARY: dict[int, Callable[[Interval], Interval]] = {
     ca.OP_ATAN: _monotone(_safe(math.atan, math.pi / 2)),
     ca.OP_ASINH: _monotone(_safe(math.asinh, INF)),
     ca.OP_ERF: _monotone(_safe(math.erf, 1.0)),
+    ca.OP_NOT: lambda a: (0.0, 1.0),
     ca.OP_SIN: lambda a: (-1.0, 1.0),
     ca.OP_COS: lambda a: (-1.0, 1.0),
 }
 _BINARY: dict[int, Callable[[Interval, Interval], Interval]] = {
+    **{op: lambda a, b: (0.0, 1.0) for op in _LOGICAL},
     ca.OP_ADD: lambda a, b: (a[0] + b[0], a[1] + b[1]),
     ca.OP_SUB: lambda a, b: (a[0] - b[1], a[1] - b[0]),
     ca.OP_MUL: _mul,
     ca.OP_DIV: lambda a, b: _mul(a, _inv(b)),
     ca.OP_POW: _power,
     ca.OP_CONSTPOW: _power,
+    ca.OP_IF_ELSE_ZERO: lambda c, a: (
+        (0.0, 0.0) if c == (0.0, 0.0) else (min(a[0], 0.0), max(a[1], 0.0))
+    ),
     ca.OP_FMIN: lambda a, b: (min(a[0], b[0]), min(a[1], b[1])),
     ca.OP_FMAX: lambda a, b: (max(a[0], b[0]), max(a[1], b[1])),
 }
@@ -161,7 +167,8 @@ def output_ranges(
             lo[offsets[i] + nz], hi[offsets[i] + nz] = work[ins[0]]
         else:
             args = [work[j] for j in ins]
-            rule = (_UNARY if len(args) == 1 else _BINARY).get(op)
-            r = rule(*args) if rule is not None else WHOLE
-            work[outs[0]] = WHOLE if math.isnan(r[0]) or math.isnan(r[1]) else r
+            rule = {1: _UNARY, 2: _BINARY}.get(len(args), {}).get(op)
+            r = rule(*args) if rule is not None and len(outs) == 1 else WHOLE
+            for j in outs:  # a call node (an interpolant, say) may have several outputs
+                work[j] = WHOLE if math.isnan(r[0]) or math.isnan(r[1]) else r
     return lo, hi

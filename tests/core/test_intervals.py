@@ -41,6 +41,10 @@ def test_what_it_cannot_bound_is_unbounded():
     assert ranges(lambda x: 1 / x[0], [-1.0], [1.0]) == (-INF, INF)  # division by [-1, 1]
     assert ranges(lambda x: ca.floor(x[0]), [0.0], [1.0]) == (-INF, INF)  # not implemented
     assert ranges(lambda x: 0 * x[0] + x[1], [-INF, 1.0], [INF, 2.0]) == (1.0, 2.0)
+    table = ca.interpolant("table", "linear", [[0.0, 1.0, 2.0]], [0.0, 1.0, 4.0])
+    assert ranges(lambda x: table(x[0]), [0.0], [2.0]) == (-INF, INF)  # a call node
+    # if_else(c, a, b) = if_else_zero(c, a) + if_else_zero(!c, b): hull of a and 0 plus b's
+    assert ranges(lambda x: ca.if_else(x[0] > 1, x[1], 2.0), [0.0, 1.0], [2.0, 3.0]) == (0, 5)
     # x^3 = x * x^2 in CasADi: [-1, 2] * [0, 4], wider than [-1, 8] but containing it
     assert ranges(lambda x: x[0] ** 3, [-1.0], [2.0]) == (-4.0, 8.0)
 
