@@ -109,3 +109,15 @@ def test_bad_input_is_exit_code_two_naming_the_key(override, key, capsys):
     assert len(err.splitlines()) == 1
     assert key in err
     assert "ground_short.yaml:" in err
+
+
+def test_an_initial_design_without_a_rest_state_is_exit_2_naming_the_key(capsys):
+    """Fixed thresholds at the adaptive co-design's tiny XI: the spring cannot hold the
+    hanging tether at rest; one line naming model.options.initial_design, not a traceback."""
+    above = GROUND.parent / "above_ground.yaml"
+    code = main(["check", str(above), "--set", "model.options.station.adaptive_thresholds=false",
+                 "--set", "model.options.initial_design={xsmax: 0.999, r: 0.0303, KINT: 0.663, "
+                 "KPROP: 10.14, XI: 0.02, XII: 0.154}"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "model.options.initial_design: the spring cannot balance" in err

@@ -279,7 +279,19 @@ def build(config: dict[str, Any], spec_path: Path) -> Problem:
         return build_validation_problem(
             cfg, vopts["flight"], vopts["segments"], vopts["N"], name=name
         )
-    return build_problem(cfg, name=name)
+    try:
+        return build_problem(cfg, name=name)
+    except ValueError as e:  # the initial design has no rest state (a user's numbers)
+        msg = str(e)
+        if not msg.startswith("design: "):
+            raise
+        design = ", ".join(
+            f"{k} = {v:g}" for k, v in zip(cfg.design_names(), cfg.initial_design_vector())
+        )
+        raise ProblemError(
+            f"model.options.initial_design: {msg[len('design: ') :]} at the start of the "
+            f"co-design flight ({design})"
+        ) from None
 
 
 registry.register(
