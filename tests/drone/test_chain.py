@@ -85,7 +85,9 @@ def test_one_drone_in_the_two_drone_file_is_the_above_ground_problem():
     fl = above.config["model"]["options"]["flights"]
     sets = [*COARSE, "model.options.configuration.drones=1", "model.options.nlp.flights=[codesign]",
             f"model.options.flights.codesign={json.dumps(fl['codesign'])}",
-            f"model.options.flights.long={json.dumps(fl['long'])}"]  # fmt: skip
+            f"model.options.flights.long={json.dumps(fl['long'])}",
+            "model.options.initial_design="  # the files start from different designs
+            f"{json.dumps(above.config['model']['options']['initial_design'])}"]  # fmt: skip
     one = load_problem(TWO, sets)
     a, b = (TranscribedNLP(s.problem, **s.transcription) for s in (above, one))
     assert a.sizes() == b.sizes()
