@@ -164,3 +164,13 @@ def test_bad_station_parameters_name_the_key():
         st.StationParams(m_p=-0.5)
     with pytest.raises(ValueError, match="design"):
         st.StationDesign.from_vector([0.5, 0.1])
+
+
+def test_threshold_order_allows_round_off_on_a_constraint_only():
+    """A search left XI on 0.02 xsmax, 1e-18 below it: accepted; 1e-6 below: refused."""
+    xsmax, XII = 0.888567276505015, 0.06219970935535105
+    st.check_thresholds(xsmax, 0.017771345530100298, XII)  # 0.02 xsmax = 0.0177713455301003
+    with pytest.raises(ValueError, match="XI: .* is below 0.02 xsmax"):
+        st.check_thresholds(xsmax, 0.02 * xsmax - 1e-6, XII)
+    with pytest.raises(ValueError, match="XII: .* exceeds 0.95 xsmax"):
+        st.check_thresholds(xsmax, 0.02 * xsmax, 0.95 * xsmax + 1e-6)

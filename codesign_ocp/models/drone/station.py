@@ -118,12 +118,15 @@ class StationDesign:
 
 
 def check_thresholds(xsmax: float, XI: float, XII: float) -> None:
-    """0.02 xsmax <= XI <= XII - 0.05 xsmax and XII <= 0.95 xsmax; ValueError names the key."""
-    if XI < 0.02 * xsmax:
+    """0.02 xsmax <= XI <= XII - 0.05 xsmax and XII <= 0.95 xsmax; ValueError names the key.
+    A design an optimizer left on one of these constraints may miss it by round-off: 1e-9
+    xsmax is allowed (a search's XI at 0.02 xsmax failed by 1e-18)."""
+    tol = 1e-9 * abs(xsmax)
+    if XI < 0.02 * xsmax - tol:
         raise ValueError(f"XI: {XI} is below 0.02 xsmax = {0.02 * xsmax}")
-    if XI > XII - 0.05 * xsmax:
+    if XI > XII - 0.05 * xsmax + tol:
         raise ValueError(f"XI: {XI} must not exceed XII - 0.05 xsmax = {XII - 0.05 * xsmax}")
-    if XII > 0.95 * xsmax:
+    if XII > 0.95 * xsmax + tol:
         raise ValueError(f"XII: {XII} exceeds 0.95 xsmax = {0.95 * xsmax}")
 
 
