@@ -112,14 +112,13 @@ class BlockDerivatives:
                 row += r * c
             self._Y.append(Y)
         # the glue: f and g with every mapped call replaced by a symbol of its outputs
-        self._outs, self._hats = outs, hats
         self.f_glue, self.g_glue = ca.graph_substitute([f, g], outs, hats)
-        Yall = ca.vertcat(*[ca.vec(Y) for Y in self._Y])
         for what, e in (("constraints", self.g_glue), ("objective", self.f_glue)):
+            called = _called(e)
             for s in self.sites:
-                if _calls(e, s.function):
+                if any(s.function.name() in name for name in called):
                     raise Unsupported(f"the {what} call {s.function.name()} outside its map")
-        self._Yall = Yall
+        self._Yall = ca.vertcat(*[ca.vec(Y) for Y in self._Y])
         self._V = [_columns(s) for s in self.sites]
         self._JV = []
         for s, V in zip(self.sites, self._V):
@@ -145,14 +144,6 @@ class BlockDerivatives:
     def _back(self, exprs: list[ca.MX]) -> list[ca.MX]:
         """Expressions of the glue's output symbols as expressions of (w, p)."""
         return ca.graph_substitute(exprs, self._Y, [_stack(s) for s in self.sites])
-
-    def _block_jacobians(self) -> list[ca.MX]:
-        """Per site: d(outputs)/dw, the mapped block Jacobians times the input map."""
-        out = []
-        for s, V, JV, (jf, _, _, _) in zip(self.sites, self._V, self._JV, self._blocks):
-            J = _block_diagonal(jf.map(s.n)(V), jf.sparsity_out(0), s.n)
-            out.append(ca.mtimes(J, JV))
-        return out
 
     def jac_g(self) -> ca.Function:
         """Function(x, p) -> (g, jac_g_x), nlpsol's signature."""
@@ -306,10 +297,8 @@ def _stack(site: Site) -> ca.MX:
     return ca.vertcat(*rows) if rows else ca.MX(0, site.n)
 
 
-def _calls(expr: ca.MX, function: ca.Function) -> bool:
-    """Whether `expr`'s graph still calls `function` (directly or mapped)."""
+def _called(expr: ca.MX) -> set[str]:
+    """The names of the Functions that `expr`'s graph calls (a map: its own name)."""
     g = ca.Function("probe", ca.symvar(expr), [expr])
-    names = {g.instruction_MX(k).which_function().name()
-             for k in range(g.n_instructions())
-             if g.instruction_MX(k).is_call()} if g.n_instructions() else set()  # fmt: skip
-    return any(function.name() in nm for nm in names)
+    calls = (g.instruction_MX(k) for k in range(g.n_instructions()))
+    return {c.which_function().name() for c in calls if c.is_call()}

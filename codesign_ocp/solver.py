@@ -279,7 +279,7 @@ class Solver:
             )
         #: how the NLP's derivatives ran: "casadi", "blocks (virtual machine)", "compiled", ...
         self.derivatives_how = "casadi"
-        self.time_derivatives_s = 0.0
+        self._derivative_extra: dict | None = None  # nlpsol's jac_g, hess_lag: formed once
         self.warm_options = _prefixed({**WARM_START, **dict(warm)})
         self.options = _ipopt_options(options)
         self.options.setdefault("expand", expand)
@@ -301,7 +301,7 @@ class Solver:
             if warm:
                 opts.update(self.warm_options)
 
-            def build() -> tuple[ca.Function, _Watch]:
+            def build() -> tuple[ca.Function, _Watch, str]:
                 # the nlpsol keeps a reference to its callback only on the C++ side: the
                 # pair is built and cached together, so the callback lives as long as it
                 watch = _Watch(self.nlp, self._user_callback)
@@ -316,10 +316,10 @@ class Solver:
                 except RuntimeError:
                     _name_bad_option(opts)
                     raise
-                return fn, watch
+                return fn, watch, self.derivatives_how
 
             t = time.perf_counter()
-            (fn, watch), self.reused_setup = self._cached(
+            (fn, watch, self.derivatives_how), self.reused_setup = self._cached(
                 ("nlpsol", options_key(opts), self.derivatives), build
             )
             watch.nlp, watch.user = self.nlp, self._user_callback
@@ -330,10 +330,12 @@ class Solver:
         return self._solvers[warm]
 
     def _derivative_options(self, opts: Mapping[str, Any]) -> dict:
-        """nlpsol's jac_g and hess_lag of the chosen `derivatives` (none: CasADi's own)."""
+        """nlpsol's jac_g and hess_lag of the chosen `derivatives` (none: CasADi's own), formed
+        once for the cold and the warm-started nlpsol alike."""
         if self.derivatives == "casadi" or opts.get("expand"):
             return {}
-        t = time.perf_counter()
+        if self._derivative_extra is not None:
+            return self._derivative_extra
         nlp = self.nlp
         try:
             bd = BlockDerivatives(
@@ -346,7 +348,7 @@ class Solver:
                 "true makes the design arguments NLP variables; or use casadi)"
             ) from None
         self.derivatives_how = f"blocks ({bd.how})"
-        self.time_derivatives_s = time.perf_counter() - t
+        self._derivative_extra = extra
         return extra
 
     def _cached(self, what: tuple, build: Callable[[], Any]) -> tuple[Any, bool]:

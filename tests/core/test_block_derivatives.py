@@ -147,3 +147,35 @@ def test_compiled_block_derivatives_equal_casadis(monkeypatch, tmp_path):
         a, b = ref.get_function(name)(*args), fast.get_function(name)(*args)
         A, B = (a[-1], b[-1]) if isinstance(a, (list, tuple)) else (a, b)
         assert np.allclose(np.array(ca.densify(A)), np.array(ca.densify(B)), rtol=1e-12, atol=1e-12)
+
+
+def test_factors_that_are_not_constant_take_the_sparse_products(monkeypatch):
+    """`_assemble`'s general path (left and right factors formed at each evaluation, as when
+    they depend on parameters) gives the scatter-add's numbers."""
+    monkeypatch.setattr(BlockDerivatives, "_constant", lambda self, e: None)
+    nlp = TranscribedNLP(_drone(), "radau", 3, lift_designs=True)
+    ref, blocks = _both(nlp)
+    x = np.asarray(nlp.initial_guess(), float).ravel() * 1.01
+    p = np.asarray(nlp.parameter_vector(), float).ravel()
+    lam = np.linspace(-1, 1, nlp.g.numel())
+    for name, args in (("nlp_jac_g", [x, p]), ("nlp_hess_l", [x, p, 0.8, lam])):
+        A = ca.DM(ref.get_function(name)(*args)[-1 if name == "nlp_jac_g" else 0])
+        B = ca.DM(blocks.get_function(name)(*args)[-1 if name == "nlp_jac_g" else 0])
+        assert float(ca.norm_inf(A - B)) <= 1e-10 * float(ca.norm_inf(A))
+
+
+def test_the_warm_started_nlpsol_reuses_the_block_derivatives(monkeypatch):
+    from codesign_ocp import solver as solver_module
+
+    made = []
+    real = solver_module.BlockDerivatives
+
+    def counting(*a, **k):
+        made.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(solver_module, "BlockDerivatives", counting)
+    solver = Solver(TranscribedNLP(examples.cart_pole(6), "radau", 3), {"derivatives": "blocks"})
+    solver.function()
+    solver.function(warm=True)
+    assert len(made) == 1 and solver.derivatives_how == "blocks (virtual machine)"
