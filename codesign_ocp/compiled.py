@@ -16,8 +16,10 @@ from __future__ import annotations
 
 import contextlib
 import glob
+import hashlib
 import os
 import shutil
+import subprocess
 import tempfile
 import time
 from collections.abc import Callable
@@ -162,9 +164,6 @@ def libraries(
     the file appears by an atomic rename, so concurrent processes never load half a
     library. Without a compiler, with ``CODESIGN_JIT=0`` or on a compiler error: the
     functions themselves (virtual machine) and the reason in `Built.how`."""
-    import hashlib
-    import subprocess
-
     import casadi as ca
 
     if not enabled():
