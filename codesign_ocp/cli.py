@@ -248,6 +248,8 @@ def print_solve_summary(args: argparse.Namespace, s: dict, out: Path) -> None:
     say(args, f"  objective  {obj:.10g}" if obj is not None else "  objective  (none)")
     for name, v in s["design"].items():
         say(args, f"  design     {name} = {v:.8g}")
+    if s.get("design_source"):
+        say(args, f"  (the design of {s['design_source']})")
     n = s["nlp"]
     say(
         args,

@@ -39,7 +39,14 @@ solved in stages:
    final solution refined over new meshes (`codesign_ocp.refine`, round 0 being that solution,
    every round at the last parameter values), the refined one reported;
 6. if the problem has a ``validation`` extension (``(design) -> dict``) and ``validate`` is
-   set, its record is stored as ``validation`` in the result (summary.json of a run).
+   set, its record is stored as ``validation`` in the result (summary.json of a run);
+7. ``validated_choice`` (with ``design_search: hook``, without ``refine``): when the final
+   design breaks a limit of that validation and the searched design holds every one, the
+   searched design is reported instead — the NLP solved with the design fixed there, its
+   validation, ``design_source`` saying why, and the NLP's own optimum with its validation
+   under ``nlp_optimum``. The NLP's model is a reduced one (a tether at rest, say): an optimum
+   a hair lower on it can be worse on the validation model, and a reported design has to
+   hold there.
 
 Options come from the problem file's ``strategy.options``.
 """
@@ -66,12 +73,17 @@ class ContinuationResult(RefinedResult):
     the mesh refinement's rounds (if refined)."""
 
     validation: dict | None = None
+    design_source: str | None = None  # set when the reported design is not the NLP's optimum
+    nlp_optimum: dict | None = None  # then: the NLP's optimum and its validation
 
     def to_dict(self) -> dict:
         """The result, with the problem's validation and the refinement if any."""
         d = super().to_dict()
         if self.validation is not None:
             d["validation"] = self.validation
+        if self.design_source is not None:
+            d["design_source"] = self.design_source
+            d["nlp_optimum"] = self.nlp_optimum
         return d
 
 
@@ -334,6 +346,13 @@ OPTIONS = (
         "run the model component's validation extension on the final design, if it has one",
     ),
     Option(
+        "validated_choice",
+        "bool",
+        False,
+        "if the final design breaks a limit of the validation and the design search's design "
+        "holds them all, report the searched design (the NLP solved with it fixed)",
+    ),
+    Option(
         "refine",
         "mapping",
         None,
@@ -368,6 +387,7 @@ def continuation(
     restore_max_iter: int | None,
     design_search: str | None,
     refine: dict | None,
+    validated_choice: bool,
 ) -> StrategyResult:
     """The simultaneous NLP solved in stages (see the module docstring)."""
     setup = CoDesignSetup(problem, transcription, solver_options)
@@ -381,9 +401,20 @@ def continuation(
         if not values:
             raise ProblemError("continuation: `values` is needed with `parameter`")
     params = {parameter: float(values[0])} if parameter else {}
+    if validated_choice and design_search is None:
+        raise ProblemError(
+            "strategy.options.validated_choice: needs design_search: hook (the searched design "
+            "is the alternative it validates)"
+        )
+    if validated_choice and refine is not None:
+        raise ProblemError(
+            "strategy.options.validated_choice: cannot be combined with mesh refinement "
+            "(solver.refine or --refine): the searched design's NLP is on the unrefined mesh"
+        )
     stages = running_stages()
     t0 = time.perf_counter()
     fixed = problem.initial_design()
+    alternative = None
     sim_params = {**params, **(start_parameters or {})}
     if design_search is not None:
         found = _design_search(problem, params)
@@ -397,6 +428,11 @@ def continuation(
         else:
             w0 = collocation_simulation_guess(setup, sim_params, design=fixed, x0=found.get("x0"))
             how = "simulation at the searched design"
+        if validated_choice:
+            searched = dict(fixed)
+            w_searched = w0
+            alternative = (searched, lambda: solver.solve(guess=w_searched, fixed=searched,
+                                                          parameters=params))  # fmt: skip
     else:
         w0, how = _start(setup, start, guess, sim_params)
     stages.append(
@@ -414,7 +450,9 @@ def continuation(
         # straight to the full problem from the search's design and trajectory
         final = solver.solve(guess=w0, parameters=params)
         stages.append(stage_summary("full design bounds, from the searched design", final))
-        return _result(problem, final, stages, validate, _refined(setup, final, params, refine))
+        return _result(
+            problem, final, stages, validate, _refined(setup, final, params, refine), alternative
+        )
     if fixed_start or design_step <= 0:
         cur = solver.solve(guess=w0, fixed=fixed, parameters=params)
         label = "searched design fixed" if design_search else "initial design fixed"
@@ -455,7 +493,8 @@ def continuation(
             guess=best.w, parameters=best_params, warm_start=best if warm and best.success else None
         )
         stages.append(stage_summary("full design bounds", final))
-    return _result(problem, final, stages, validate, _refined(setup, final, best_params, refine))
+    refinement = _refined(setup, final, best_params, refine)
+    return _result(problem, final, stages, validate, refinement, alternative)
 
 
 def _refined(setup: CoDesignSetup, final: Solution, params: dict, options: dict | None):
@@ -476,38 +515,113 @@ def _refined(setup: CoDesignSetup, final: Solution, params: dict, options: dict 
     )
 
 
+def _validated(hook, sol: Solution, check: dict | None = None) -> dict:
+    """The problem's validation of the solution's design (or `check`, its validation already
+    run), each record beside the NLP's own cost of its case (see `_result`)."""
+    t = time.perf_counter()
+    check = dict(hook(dict(sol.design))) if check is None else check
+    # a single record, or records keyed by case: the one marked `same_as_nlp` is the
+    # NLP's own case, compared with its objective; one marked `nlp_scenario` is compared
+    # with that scenario's cost terms (an NLP of several scenarios)
+    for rec in _records(check).values():
+        if rec.get("nlp_scenario") in sol.objective_terms:
+            nlp_cost = sum(sol.objective_terms[rec["nlp_scenario"]].values())
+        elif rec is check or rec.get("same_as_nlp"):
+            nlp_cost = sol.objective
+        else:
+            continue
+        rec.setdefault("nlp_objective", nlp_cost)
+        if isinstance(rec.get("cost"), float) and nlp_cost:
+            rec["relative_difference"] = (rec["cost"] - nlp_cost) / abs(nlp_cost)
+    if "cost" in check:
+        check["time_s"] = time.perf_counter() - t
+    return check
+
+
+def _records(check: dict) -> dict[str, dict]:
+    """The validation's records by case (a single record: case "")."""
+    if "cost" in check:
+        return {"": check}
+    return {k: v for k, v in check.items() if isinstance(v, dict)}
+
+
+def _broken(name: str, lim: dict) -> str:
+    """One broken limit of a validation record, in words."""
+    if "min" in lim and lim["min"] < lim["lb"]:
+        return f"{name} {lim['min']:.4g} below {lim['lb']:g} at t = {lim['t_min']:.4g} s"
+    return f"{name} {lim['max']:.4g} above {lim['ub']:g} at t = {lim['t_max']:.4g} s"
+
+
+def broken_limits(check: dict) -> list[str]:
+    """What a validation says failed, case by case ("long: ground_clearance 0.0019 below 1 at
+    t = 129.2 s"); empty when every record holds its limits (a record without
+    ``within_limits`` holds)."""
+    out = []
+    for case, rec in _records(check).items():
+        if rec.get("within_limits", True) is True:
+            continue
+        where = f"{case}: " if case else ""
+        bad = [_broken(name, lim) for name, lim in (rec.get("limits") or {}).items()
+               if not lim.get("ok", True)]  # fmt: skip
+        if not rec.get("completed", True):
+            bad.insert(0, str(rec.get("message") or "did not complete"))
+        out.append(where + ("; ".join(bad) or "not within limits"))
+    return out
+
+
 def _result(
-    problem: Problem, sol: Solution, stages: list, validate: bool, refinement=None
+    problem: Problem,
+    sol: Solution,
+    stages: list,
+    validate: bool,
+    refinement=None,
+    alternative: tuple[dict, Any] | None = None,
 ) -> StrategyResult:
     """The strategy's result, with the problem's own check of the design if it has one (e.g.
-    re-simulation with a finer model); a refinement's final solution in place of `sol`."""
+    re-simulation with a finer model); a refinement's final solution in place of `sol`.
+    `alternative`: (the searched design, a solve of the NLP with it fixed), reported instead
+    when the final design breaks a validated limit and the searched one does not."""
     status = sol.status
     if refinement is not None:
         stages += refinement_stages(refinement.rounds[1:])  # round 0 is `sol`, already a stage
         sol, status = refinement.solution, refined_status(refinement)
     hook = problem.extensions.validation
-    check = None
-    if validate and hook is not None:
+    check = _validated(hook, sol) if validate and hook is not None else None
+    source = optimum = None
+    broken = broken_limits(check) if check is not None and alternative is not None else []
+    if broken:
+        design, solve_fixed = alternative
         t = time.perf_counter()
-        check = dict(hook(dict(sol.design)))
-        # a single record, or records keyed by case: the one marked `same_as_nlp` is the
-        # NLP's own case, compared with its objective; one marked `nlp_scenario` is compared
-        # with that scenario's cost terms (an NLP of several scenarios)
-        records = [check] if "cost" in check else [
-            v for v in check.values() if isinstance(v, dict)
-        ]  # fmt: skip
-        for rec in records:
-            if rec.get("nlp_scenario") in sol.objective_terms:
-                nlp_cost = sum(sol.objective_terms[rec["nlp_scenario"]].values())
-            elif rec is check or rec.get("same_as_nlp"):
-                nlp_cost = sol.objective
-            else:
-                continue
-            rec.setdefault("nlp_objective", nlp_cost)
-            if isinstance(rec.get("cost"), float) and nlp_cost:
-                rec["relative_difference"] = (rec["cost"] - nlp_cost) / abs(nlp_cost)
-        if "cost" in check:
-            check["time_s"] = time.perf_counter() - t
+        other = dict(hook(dict(design)))
+        stages.append(
+            {
+                "stage": "validation of the searched design",
+                "status": "within limits" if not broken_limits(other) else "limits broken",
+                "success": not broken_limits(other),
+                "objective": None,
+                "iterations": 0,
+                "time_build_s": 0.0,
+                "time_solve_s": time.perf_counter() - t,
+            }
+        )
+        if not broken_limits(other):
+            alt = solve_fixed()
+            stages.append(stage_summary("searched design fixed (the NLP's breaks a limit)", alt))
+            if alt.success:
+                optimum = {
+                    "design": dict(sol.design),
+                    "objective": sol.objective,
+                    "status": status,
+                    "broken_limits": broken,
+                    "validation": check,
+                }
+                source = (
+                    "the design search: the NLP's optimum (objective "
+                    f"{sol.objective:.6g} against {alt.objective:.6g} here) breaks a limit of "
+                    "the validation model (" + "; ".join(broken) + "), the searched design "
+                    "holds them all"
+                )
+                sol, status, check = alt, alt.status, _validated(hook, alt, other)
     return ContinuationResult(
         "continuation",
         sol,
@@ -518,4 +632,6 @@ def _result(
         stages,
         refinement=refinement,
         validation=check,
+        design_source=source,
+        nlp_optimum=optimum,
     )

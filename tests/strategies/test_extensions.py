@@ -84,3 +84,72 @@ def test_a_stop_after_the_design_search_keeps_the_search_in_the_result():
     assert res.interrupted and res.status == "time limit (1 s) reached"
     assert [s["stage"] for s in res.stages][0] == "design search: test"
     assert res.stages[-1]["status"] == "time limit (1 s) reached"
+
+
+def _limited_validation(b_max: float):
+    """The closed form J(b) = 12 / b^2 + 3 b^2 as the "finer model", with a limit b <= b_max
+    that the NLP does not know (as the drone's dynamic tether's ground clearance)."""
+    calls = []
+
+    def validation(design):
+        b = design["b"]
+        calls.append(b)
+        lim = {"max": b, "ub": b_max, "t_max": 0.5, "ok": b <= b_max}
+        return {"cost": 12 / b**2 + 3 * b**2, "within_limits": lim["ok"], "limits": {"b": lim}}
+
+    return validation, calls
+
+
+@pytest.mark.parametrize("straight", [False, True])
+def test_validated_choice_reports_the_searched_design_when_the_nlps_breaks_a_limit(straight):
+    p = examples.actuator_sizing(N=100)
+    validation, calls = _limited_validation(1.3)
+    p.extend(design_search=lambda parameters: {"design": {"b": 1.25}}, validation=validation)
+    opts = {"fixed_start": False} if straight else {}
+    res = continuation(p, design_search="hook", validated_choice=True, **opts)
+    d = res.to_dict()
+    assert res.success and res.solution.design["b"] == pytest.approx(1.25, abs=1e-9)
+    assert res.objective == pytest.approx(12 / 1.25**2 + 3 * 1.25**2, rel=1e-2)
+    assert d["validation"]["within_limits"] and d["validation"]["nlp_objective"] == res.objective
+    opt = d["nlp_optimum"]
+    assert opt["design"]["b"] == pytest.approx(np.sqrt(2), rel=1e-3)
+    assert opt["objective"] < res.objective and not opt["validation"]["within_limits"]
+    assert opt["broken_limits"] == ["b 1.414 above 1.3 at t = 0.5 s"]
+    assert d["design_source"].startswith("the design search: the NLP's optimum")
+    assert "b 1.414 above 1.3" in d["design_source"]
+    assert calls == [pytest.approx(np.sqrt(2), rel=1e-3), 1.25]  # each design validated once
+    names = [s["stage"] for s in res.stages]
+    assert names[-2:] == [
+        "validation of the searched design",
+        "searched design fixed (the NLP's breaks a limit)",
+    ]
+
+
+def test_validated_choice_keeps_the_nlps_design_when_it_holds_or_both_break():
+    p = examples.actuator_sizing(N=100)
+    search = lambda parameters: {"design": {"b": 1.25}}  # noqa: E731
+    validation, calls = _limited_validation(2.0)  # the NLP's optimum holds: no second look
+    p.extend(design_search=search, validation=validation)
+    res = continuation(p, design_search="hook", validated_choice=True)
+    assert res.solution.design["b"] == pytest.approx(np.sqrt(2), rel=1e-3) and len(calls) == 1
+    assert "design_source" not in res.to_dict()
+    validation, calls = _limited_validation(1.0)  # both break it: the NLP's optimum stands
+    p.extend(validation=validation)
+    res = continuation(p, design_search="hook", validated_choice=True)
+    assert res.solution.design["b"] == pytest.approx(np.sqrt(2), rel=1e-3) and len(calls) == 2
+    assert res.stages[-1]["stage"] == "validation of the searched design"
+    assert res.stages[-1]["status"] == "limits broken"
+    assert "design_source" not in res.to_dict()
+    assert not res.to_dict()["validation"]["within_limits"]
+    # without the option the NLP's optimum is reported, its broken limit in its validation
+    res = continuation(p, design_search="hook")
+    assert res.solution.design["b"] == pytest.approx(np.sqrt(2), rel=1e-3)
+
+
+def test_validated_choice_needs_the_search_and_no_refinement():
+    p = examples.actuator_sizing(N=20)
+    with pytest.raises(ProblemError, match="validated_choice: needs design_search: hook"):
+        continuation(p, validated_choice=True)
+    p.extend(design_search=lambda parameters: {"design": {"b": 1.25}})
+    with pytest.raises(ProblemError, match="validated_choice: cannot be combined with mesh"):
+        continuation(p, design_search="hook", validated_choice=True, refine={"tol": 1e-3})
