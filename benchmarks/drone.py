@@ -142,12 +142,19 @@ def ipopt_profile(stats: dict, wall_s: float | None = None) -> dict:
 
 
 def codesign(spec, cfg) -> tuple[dict, dict]:
-    """The file's own strategy (as `codesign solve`): the result and the final design."""
+    """The file's own strategy (as `codesign solve`, with its validation and, if the file
+    sets `validated_choice`, the searched design when the NLP's breaks a limit): the result
+    and the reported design. ``time_total_s`` leaves the validations out (they are
+    ``time_validation_s``)."""
     t = time.perf_counter()
     res = run_strategy(spec.strategy, spec.problem, spec.transcription, spec.solver_options,
-                       **{**spec.strategy_options, "validate": False})  # fmt: skip
+                       **spec.strategy_options)  # fmt: skip
     total = time.perf_counter() - t
     sol = res.solution
+    d = res.to_dict()
+    checks = [d.get("validation") or {}, (d.get("nlp_optimum") or {}).get("validation") or {}]
+    t_val = sum(float(r.get("time_s") or 0.0) for c in checks for r in c.values()
+                if isinstance(r, dict))  # fmt: skip
     out = {
         "load_before": load(),
         "status": res.status,
@@ -155,17 +162,20 @@ def codesign(spec, cfg) -> tuple[dict, dict]:
         "iterations": res.iterations,
         "nlp": nlp_counts(sol.nlp),
         "time_build_s": sol.nlp.time_build_s,
-        "time_total_s": total,
+        "time_total_s": total - t_val,
+        "time_validation_s": t_val,
         "stages": res.stages,
         "nlp_objective": sol.objective,
         "design": sol.design,
         "final_nlp_profile": ipopt_profile(sol.stats, res.stages[-1].get("time_solve_s")),
     }
+    if "design_source" in d:
+        out["design_source"], out["nlp_optimum"] = d["design_source"], d["nlp_optimum"]
     search = [s for s in res.stages if s["stage"].startswith("design search")]
     if search:
         out["time_search_s"] = float(search[0].get("time_solve_s") or 0.0)
-        out["time_nlp_s"] = total - out["time_search_s"]
-    out["validated"] = validated(sol.design, cfg)
+        out["time_nlp_s"] = out["time_total_s"] - out["time_search_s"]
+    out["validated"] = d.get("validation") or validated(sol.design, cfg)
     out["load_after"] = load()
     return out, sol.design
 

@@ -41,12 +41,14 @@ solved in stages:
 6. if the problem has a ``validation`` extension (``(design) -> dict``) and ``validate`` is
    set, its record is stored as ``validation`` in the result (summary.json of a run);
 7. ``validated_choice`` (with ``design_search: hook``, without ``refine``): when the final
-   design breaks a limit of that validation and the searched design holds every one, the
-   searched design is reported instead — the NLP solved with the design fixed there, its
-   validation, ``design_source`` saying why, and the NLP's own optimum with its validation
-   under ``nlp_optimum``. The NLP's model is a reduced one (a tether at rest, say): an optimum
-   a hair lower on it can be worse on the validation model, and a reported design has to
-   hold there.
+   design breaks a limit of that validation, the NLP is solved again from the search's
+   trajectory with each design variable within ``choice_box`` x its bound range of the
+   searched design, and that design is reported if its validation holds every limit, with
+   ``design_source`` saying why and the NLP's own optimum and its validation under
+   ``nlp_optimum``. The NLP's model is a reduced one (a tether at rest, say): an optimum a
+   hair lower on it, far from the searched design, can break a limit of the validation
+   model, and a reported design has to hold there. (The searched design itself is seldom a
+   point of the NLP: the search's model is coarser still.)
 
 Options come from the problem file's ``strategy.options``.
 """
@@ -349,8 +351,14 @@ OPTIONS = (
         "validated_choice",
         "bool",
         False,
-        "if the final design breaks a limit of the validation and the design search's design "
-        "holds them all, report the searched design (the NLP solved with it fixed)",
+        "if the final design breaks a limit of the validation, solve the NLP again near the "
+        "searched design (`choice_box`); report that design if its validation holds",
+    ),
+    Option(
+        "choice_box",
+        "positive number",
+        0.1,
+        "validated_choice's box around the searched design, a fraction of each bound range",
     ),
     Option(
         "refine",
@@ -388,6 +396,7 @@ def continuation(
     design_search: str | None,
     refine: dict | None,
     validated_choice: bool,
+    choice_box: float,
 ) -> StrategyResult:
     """The simultaneous NLP solved in stages (see the module docstring)."""
     setup = CoDesignSetup(problem, transcription, solver_options)
@@ -403,8 +412,8 @@ def continuation(
     params = {parameter: float(values[0])} if parameter else {}
     if validated_choice and design_search is None:
         raise ProblemError(
-            "strategy.options.validated_choice: needs design_search: hook (the searched design "
-            "is the alternative it validates)"
+            "strategy.options.validated_choice: needs design_search: hook (it solves again "
+            "near the searched design)"
         )
     if validated_choice and refine is not None:
         raise ProblemError(
@@ -429,10 +438,11 @@ def continuation(
             w0 = collocation_simulation_guess(setup, sim_params, design=fixed, x0=found.get("x0"))
             how = "simulation at the searched design"
         if validated_choice:
-            searched = dict(fixed)
-            w_searched = w0
-            alternative = (searched, lambda: solver.solve(guess=w_searched, fixed=searched,
-                                                          parameters=params))  # fmt: skip
+            box, w_searched = _box(setup, fixed, float(choice_box)), w0
+            alternative = (
+                float(choice_box),
+                lambda: solver.solve(guess=w_searched, design_bounds=box, parameters=params),
+            )
     else:
         w0, how = _start(setup, start, guess, sim_params)
     stages.append(
@@ -575,12 +585,12 @@ def _result(
     stages: list,
     validate: bool,
     refinement=None,
-    alternative: tuple[dict, Any] | None = None,
+    alternative: tuple[float, Any] | None = None,
 ) -> StrategyResult:
     """The strategy's result, with the problem's own check of the design if it has one (e.g.
     re-simulation with a finer model); a refinement's final solution in place of `sol`.
-    `alternative`: (the searched design, a solve of the NLP with it fixed), reported instead
-    when the final design breaks a validated limit and the searched one does not."""
+    `alternative`: (its box, a solve of the NLP near the searched design), reported instead
+    when the final design breaks a validated limit and that solve's design does not."""
     status = sol.status
     if refinement is not None:
         stages += refinement_stages(refinement.rounds[1:])  # round 0 is `sol`, already a stage
@@ -590,38 +600,40 @@ def _result(
     source = optimum = None
     broken = broken_limits(check) if check is not None and alternative is not None else []
     if broken:
-        design, solve_fixed = alternative
+        box, solve_near = alternative
+        near = solve_near()
+        name = f"design within {box:g} of each range of the searched design"
+        stages.append(stage_summary(f"{name} (the NLP's optimum breaks a limit)", near))
         t = time.perf_counter()
-        other = dict(hook(dict(design)))
-        stages.append(
-            {
-                "stage": "validation of the searched design",
-                "status": "within limits" if not broken_limits(other) else "limits broken",
-                "success": not broken_limits(other),
-                "objective": None,
-                "iterations": 0,
-                "time_build_s": 0.0,
-                "time_solve_s": time.perf_counter() - t,
-            }
-        )
-        if not broken_limits(other):
-            alt = solve_fixed()
-            stages.append(stage_summary("searched design fixed (the NLP's breaks a limit)", alt))
-            if alt.success:
-                optimum = {
-                    "design": dict(sol.design),
-                    "objective": sol.objective,
-                    "status": status,
-                    "broken_limits": broken,
-                    "validation": check,
+        other = dict(hook(dict(near.design))) if near.success else None
+        held = other is not None and not broken_limits(other)
+        if other is not None:
+            stages.append(
+                {
+                    "stage": "validation of that design",
+                    "status": "within limits" if held else "limits broken",
+                    "success": held,
+                    "objective": None,
+                    "iterations": 0,
+                    "time_build_s": 0.0,
+                    "time_solve_s": time.perf_counter() - t,
                 }
-                source = (
-                    "the design search: the NLP's optimum (objective "
-                    f"{sol.objective:.6g} against {alt.objective:.6g} here) breaks a limit of "
-                    "the validation model (" + "; ".join(broken) + "), the searched design "
-                    "holds them all"
-                )
-                sol, status, check = alt, alt.status, _validated(hook, alt, other)
+            )
+        if held:
+            optimum = {
+                "design": dict(sol.design),
+                "objective": sol.objective,
+                "status": status,
+                "broken_limits": broken,
+                "validation": check,
+            }
+            source = (
+                f"the NLP with the {name} (objective {near.objective:.6g}): the NLP's optimum "
+                f"(objective {sol.objective:.6g}) breaks a limit of the validation model ("
+                + "; ".join(broken)
+                + "), this design holds them all"
+            )
+            sol, status, check = near, near.status, _validated(hook, near, other)
     return ContinuationResult(
         "continuation",
         sol,

@@ -134,6 +134,8 @@ strategy:
   name: continuation
   options:
     design_search: hook
+    # if the NLP's design breaks a validated limit: the NLP again near the searched design
+    validated_choice: true
     start: simulation
     fixed_start: false           # from the search straight to the full NLP (fixed at the searched
                                  # design, the NLP is infeasible where a limit is active)

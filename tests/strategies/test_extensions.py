@@ -101,43 +101,48 @@ def _limited_validation(b_max: float):
 
 
 @pytest.mark.parametrize("straight", [False, True])
-def test_validated_choice_reports_the_searched_design_when_the_nlps_breaks_a_limit(straight):
+def test_validated_choice_reports_the_nlp_near_the_search_when_its_optimum_breaks_a_limit(
+    straight,
+):
+    """b in [0.1, 10], the searched b = 1.25, the box 0.01 of the range: b <= 1.349, which holds
+    b <= 1.36; the NLP's optimum sqrt(2) breaks it."""
     p = examples.actuator_sizing(N=100)
-    validation, calls = _limited_validation(1.3)
+    validation, calls = _limited_validation(1.36)
     p.extend(design_search=lambda parameters: {"design": {"b": 1.25}}, validation=validation)
     opts = {"fixed_start": False} if straight else {}
-    res = continuation(p, design_search="hook", validated_choice=True, **opts)
+    res = continuation(p, design_search="hook", validated_choice=True, choice_box=0.01, **opts)
     d = res.to_dict()
-    assert res.success and res.solution.design["b"] == pytest.approx(1.25, abs=1e-9)
-    assert res.objective == pytest.approx(12 / 1.25**2 + 3 * 1.25**2, rel=1e-2)
+    edge = 1.25 + 0.01 * 9.9
+    assert res.success and res.solution.design["b"] == pytest.approx(edge, rel=1e-6)
+    assert res.objective == pytest.approx(12 / edge**2 + 3 * edge**2, rel=1e-2)
     assert d["validation"]["within_limits"] and d["validation"]["nlp_objective"] == res.objective
     opt = d["nlp_optimum"]
     assert opt["design"]["b"] == pytest.approx(np.sqrt(2), rel=1e-3)
     assert opt["objective"] < res.objective and not opt["validation"]["within_limits"]
-    assert opt["broken_limits"] == ["b 1.414 above 1.3 at t = 0.5 s"]
-    assert d["design_source"].startswith("the design search: the NLP's optimum")
-    assert "b 1.414 above 1.3" in d["design_source"]
-    assert calls == [pytest.approx(np.sqrt(2), rel=1e-3), 1.25]  # each design validated once
-    names = [s["stage"] for s in res.stages]
-    assert names[-2:] == [
-        "validation of the searched design",
-        "searched design fixed (the NLP's breaks a limit)",
+    assert opt["broken_limits"] == ["b 1.414 above 1.36 at t = 0.5 s"]
+    assert d["design_source"].startswith("the NLP with the design within 0.01 of each range")
+    assert "b 1.414 above 1.36" in d["design_source"]
+    assert calls == [pytest.approx(np.sqrt(2), rel=1e-3), pytest.approx(edge)]  # once each
+    assert [s["stage"] for s in res.stages][-2:] == [
+        "design within 0.01 of each range of the searched design (the NLP's optimum breaks a "
+        "limit)",
+        "validation of that design",
     ]
 
 
 def test_validated_choice_keeps_the_nlps_design_when_it_holds_or_both_break():
     p = examples.actuator_sizing(N=100)
     search = lambda parameters: {"design": {"b": 1.25}}  # noqa: E731
-    validation, calls = _limited_validation(2.0)  # the NLP's optimum holds: no second look
+    validation, calls = _limited_validation(2.0)  # the NLP's optimum holds: no second solve
     p.extend(design_search=search, validation=validation)
-    res = continuation(p, design_search="hook", validated_choice=True)
+    res = continuation(p, design_search="hook", validated_choice=True, choice_box=0.01)
     assert res.solution.design["b"] == pytest.approx(np.sqrt(2), rel=1e-3) and len(calls) == 1
     assert "design_source" not in res.to_dict()
-    validation, calls = _limited_validation(1.0)  # both break it: the NLP's optimum stands
+    validation, calls = _limited_validation(1.3)  # both break it: the NLP's optimum stands
     p.extend(validation=validation)
-    res = continuation(p, design_search="hook", validated_choice=True)
+    res = continuation(p, design_search="hook", validated_choice=True, choice_box=0.01)
     assert res.solution.design["b"] == pytest.approx(np.sqrt(2), rel=1e-3) and len(calls) == 2
-    assert res.stages[-1]["stage"] == "validation of the searched design"
+    assert res.stages[-1]["stage"] == "validation of that design"
     assert res.stages[-1]["status"] == "limits broken"
     assert "design_source" not in res.to_dict()
     assert not res.to_dict()["validation"]["within_limits"]
