@@ -263,15 +263,16 @@ def test_bad_chain_input_is_exit_two_naming_the_key(override, key, capsys):
 
 
 @pytest.mark.slow
-def test_two_drone_codesign_converges_and_validates_on_the_codesign_flight(tmp_path):
+def test_two_drone_codesign_converges_and_validates_on_both_flights(tmp_path):
     """Issue 11: `codesign solve two_drones.yaml` (over both flights: the design search from
     the single drone's two-flight design, then the NLP from its trajectory) reaches
     Solve_Succeeded; the design re-simulated with 51 dynamic segments per tether and the exact
     law is within limits and within 5 % of the NLP's cost on the co-design flight, better
     there than its start (8.11, off limits: clearance 0.50 m) and far better than SPEC's
-    initial design (292.5: drone 1 dragged 15 m off its reference). The long flight's ground
-    clearance is not asserted: docs/results/two_drones.md reports the NLP's design laying a
-    tether on the ground at t = 128-129 s of it (every other limit held)."""
+    initial design (292.5: drone 1 dragged 15 m off its reference). The NLP's optimum lays
+    tether 1 on the ground at t = 127 s of the long flight (docs/results/two_drones.md): the
+    reported design is the NLP's near the searched design (`validated_choice`), within limits
+    on both flights, and summary.json says so."""
     from codesign_ocp.models.drone.validation import validate
 
     out = tmp_path / "run"
@@ -286,5 +287,9 @@ def test_two_drone_codesign_converges_and_validates_on_the_codesign_flight(tmp_p
     assert v["cost"] < validate(cfg.initial_design_vector(), cfg, fl)["cost"]
     assert v["cost"] < 0.05 * validate(D0, cfg, fl)["cost"]
     long = s["validation"]["long"]
-    assert long["completed"]
-    assert all(lim["ok"] for k, lim in long["limits"].items() if k != "ground_clearance")
+    assert long["completed"] and long["within_limits"]
+    assert abs(long["relative_difference"]) < 0.05
+    if "nlp_optimum" in s:  # the NLP's own optimum, kept beside the reported design
+        opt = s["nlp_optimum"]
+        assert opt["broken_limits"] and s["design_source"].startswith("the NLP with the design")
+        assert not all(opt["validation"][f]["within_limits"] for f in ("codesign", "long"))
