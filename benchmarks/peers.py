@@ -2,18 +2,22 @@
 
 Cart-pole: Kelly (2017) swing-up (examples.cart_pole): T = 2 s, move 1 m, |F| <= 20 N,
 |q1| <= 2 m, J = int F^2 dt; continuous optimum J* = 58.8076674582 (Legendre-3, N = 200 and 400
-agree to 3e-10). Same IPOPT (tol 1e-8, MUMPS, print level 0), same scheme where both have it:
-Radau collocation of degree 3 on N intervals.
+agree to 3e-10). The same IPOPT options for every tool, the toolkit's (tol 1e-8, MUMPS
+without its permuting scaling: `ipopt_as_toolkit`), same scheme where both have it: Radau
+collocation of degree 3 on N intervals.
 
 - toolkit, held force (`parameterization: constant`, what rockit's controls are): the
   like-for-like comparison with rockit;
 - toolkit, node controls (its default) and Legendre-3 nodes: its best settings, for the
   work-precision view (time to reach a given objective error) and the comparison with dymos;
 - rockit (`pip install -e '.[peers]'`): DirectCollocation(degree=3, scheme="radau"), controls
-  held per interval, Opti/MX as rockit builds it;
+  held per interval, Opti as rockit builds it, expanded to SX and with the simple bounds
+  detected (`ROCKIT_CASADI`), as a rockit user sets the solver up;
 - dymos (`pip install -e '.[peers]'`): Radau of order 3, controls at the nodes, IPOPT through
   cyipopt by the OpenMDAO driver of benchmarks/om_ipopt.py (pyOptSparse is not on PyPI; see
-  the notes in the generated Markdown for why the comparison is fair and where it is not).
+  the notes in the generated Markdown for why the comparison is fair and where it is not);
+  each run in a fresh process, its peak memory recorded, and a run whose memory or time,
+  extrapolated from the runs before, exceeds the machine is skipped with that reason.
 
 Suspension: the simultaneous co-design of problems/suspension/thesis.yaml (two roads sharing
 the plant, u held over 10 samples), by the toolkit (Radau-3, and the file's own trapezoidal
@@ -24,8 +28,9 @@ second solve from the same start, its transcription and solver kept); total = bu
 Writes benchmarks/results/peers.json and peers.md. Peers that are not installed are skipped
 with the reason.
 
-    python benchmarks/peers.py [--sizes 100 400 1600] [--precision-sizes 25 50 100 200 400]
-                               [--dymos-sizes 25 50 100 400] [--suspension-set KEY=VALUE]
+    python benchmarks/peers.py [--sizes 100 400 1600] [--precision-sizes 25 50 100 200 400 800]
+                               [--dymos-sizes 25 50 100 200 400 800 1600]
+                               [--max-run-minutes 40] [--suspension-set KEY=VALUE]
                                [--no-suspension]
 """
 
@@ -45,10 +50,27 @@ import numpy as np
 from codesign_ocp import examples
 from codesign_ocp.atomic import write_json, write_text
 from codesign_ocp.nlp import TranscribedNLP
-from codesign_ocp.solver import Solver
+from codesign_ocp.solver import DEFAULT_IPOPT, Solver
 
 J_STAR = 58.8076674582
 IPOPT = {"tol": 1e-8, "max_iter": 3000, "linear_solver": "mumps"}
+
+
+def ipopt_as_toolkit(options: dict) -> dict:
+    """The IPOPT options the toolkit's Solver runs with when given `options` (its defaults
+    under them, among which MUMPS without its MC64 permuting scaling: see DEFAULT_IPOPT), by
+    bare name and without the print options: what every peer is given, so all run one IPOPT.
+    Without it rockit's suspension took 179 iterations at 7.5 s each (tf = 0.1 s): MUMPS delayed
+    pivots and reallocated its memory, IPOPT corrected the inertia at almost every iteration."""
+    merged = {k[6:]: v for k, v in DEFAULT_IPOPT.items() if k.startswith("ipopt.")}
+    merged.update(options)
+    return {k: v for k, v in merged.items() if k not in ("print_level", "sb")}
+
+
+#: CasADi options a rockit user gives the NLP solver: one SX graph (rockit's own examples do),
+#: and the bounds on single variables passed to IPOPT as bounds (rockit's Opti transcription
+#: makes every bound a general constraint; CasADi's nlpsol detects them back)
+ROCKIT_CASADI = {"expand": True, "detect_simple_bounds": True}
 
 
 def toolkit(N: int, scheme: str = "radau", degree: int = 3, held: bool = False) -> dict:
@@ -89,8 +111,9 @@ def rockit_run(N: int) -> dict:
         ocp.subject_to(ocp.at_tf(x) == v1)
     ocp.set_initial(q1, ocp.t / 2)
     ocp.set_initial(q2, math.pi * ocp.t / 2)
-    opts = {f"ipopt.{k}": v for k, v in IPOPT.items()}
-    ocp.solver("ipopt", {**opts, "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False})
+    opts = {f"ipopt.{k}": v for k, v in ipopt_as_toolkit(IPOPT).items()}
+    opts.update({"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False})
+    ocp.solver("ipopt", {**opts, **ROCKIT_CASADI})
     ocp.method(rockit.DirectCollocation(N=N, degree=3, scheme="radau"))
     sol = ocp.solve()
     total = time.perf_counter() - t
@@ -144,7 +167,7 @@ def dymos_run(N: int, scheme: str = "radau") -> dict:
         phase.add_parameter(name, val=val, opt=False, static_target=True)
     phase.add_objective("energy", loc="final")
     p.driver = CyIpoptDriver()
-    p.driver.opt_settings.update({**IPOPT, "print_level": 0, "sb": "yes"})
+    p.driver.opt_settings.update({**ipopt_as_toolkit(IPOPT), "print_level": 0, "sb": "yes"})
     p.driver.declare_coloring(show_summary=False)
     p.setup(check=False)
     phase.set_time_val(initial=0.0, duration=2.0)
@@ -256,10 +279,10 @@ def suspension_rockit(overrides: list[str], degree: int = 3, print_level: int = 
         ocp.subject_to(ocp.at_t0(g) <= 0)
     ocp.add_objective(J)
     opts = {k: v for k, v in spec.solver_options.items() if k != "expand"}
-    ipopt = {f"ipopt.{k}": v for k, v in opts.items()}
+    ipopt = {f"ipopt.{k}": v for k, v in ipopt_as_toolkit(opts).items()}
     ipopt.update({"ipopt.print_level": print_level, "ipopt.sb": "yes"})
-    ocp.solver("ipopt", {**ipopt, "print_time": print_level > 0, "record_time": True,
-                         "expand": True})  # fmt: skip
+    ocp.solver("ipopt", {**ipopt, **ROCKIT_CASADI, "print_time": print_level > 0,
+                         "record_time": True})  # fmt: skip
     ocp.method(rockit.DirectCollocation(N=N // cfg.hold, M=cfg.hold, degree=degree, scheme="radau"))
     sol = ocp.solve()
     total = time.perf_counter() - t
@@ -344,6 +367,12 @@ def markdown(res: dict) -> str:
             *TABLE_HEAD,
         ]
         lines += [fmt_row(r) for r in res["rows"]]
+        lines += [f"| {r['tool']} | {r['N']} | – | – | – | – | – | – | – | not run: "
+                  f"{r['reason']} |" for r in res.get("not_run", [])]  # fmt: skip
+        mem = [r for r in res["rows"] if "peak_rss_MiB" in r]
+        if mem:
+            lines += ["", "Peak memory of each dymos run (a fresh process each): " + ", ".join(
+                f"N = {r['N']}: {r['peak_rss_MiB']:.0f} MiB" for r in mem) + "."]  # fmt: skip
     for key, text in (
         ("ratios", "rockit / toolkit (both Radau-3 with the force held per interval)"),
         ("dymos_ratios", "dymos / toolkit (both Radau-3 with node controls)"),
@@ -480,6 +509,40 @@ def timed(fn, *args, **kw) -> dict:
     return r
 
 
+def _measured(fn, args: tuple) -> dict:
+    import resource
+
+    r = timed(fn, *args)
+    r["peak_rss_MiB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return r
+
+
+def in_child(fn, *args) -> dict:
+    """fn's timed row computed in a fresh process (spawned: nothing inherited), with that
+    process's peak resident memory (`peak_rss_MiB`), which a run in this process would hide
+    under the high-water mark of the runs before it."""
+    import multiprocessing as mp
+
+    with mp.get_context("spawn").Pool(1) as pool:
+        return pool.apply(_measured, (fn, args))
+
+
+def predicted(rows: list[dict], N: int) -> tuple[float, float] | None:
+    """(peak memory [MiB], total time [s]) at N from the two largest measured runs: memory
+    a + b N^2 (OpenMDAO's dense total Jacobian), time c N^p."""
+    done = sorted((r for r in rows if "peak_rss_MiB" in r), key=lambda r: r["N"])[-2:]
+    if len(done) < 2 or done[0]["N"] == done[1]["N"]:
+        return None
+    (n1, m1, t1), (n2, m2, t2) = ((r["N"], r["peak_rss_MiB"], r["total_s"]) for r in done)
+    b = (m2 - m1) / (n2**2 - n1**2)
+    p = math.log(t2 / t1) / math.log(n2 / n1)
+    return m2 + b * (N**2 - n2**2), t2 * (N / n2) ** p
+
+
+def machine_memory_MiB() -> float:
+    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**20
+
+
 def say(r: dict) -> None:
     err = f"({r['error']:.1e})" if r["error"] is not None else ""
     print(
@@ -523,16 +586,32 @@ def cart_pole_section(args) -> dict:
         say(rows[-1])
         rows.append(timed(toolkit, N, "legendre", 3))
         say(rows[-1])
+    not_run: list[dict] = []  # rows skipped for a measured reason
     if not no_dymos:
-        for N in sorted(set(args.dymos_sizes or [25, 50, *args.sizes])):
-            rows.append(timed(dymos_run, N))
+        limit_MiB, limit_s = 0.9 * machine_memory_MiB(), 60 * args.max_run_minutes
+        for N in sorted(set(args.dymos_sizes or [25, 50, 100, 200, 800, *args.sizes])):
+            guess = predicted(rows, N)
+            if guess and (guess[0] > limit_MiB or guess[1] > limit_s):
+                mem, secs = guess
+                why = (
+                    f"predicted peak memory {mem / 1024:.1f} GiB (90 % of the machine: "
+                    f"{limit_MiB / 1024:.1f} GiB) and total time {secs / 60:.0f} min (limit "
+                    f"{args.max_run_minutes:g} min), extrapolated from the measured runs at "
+                    "the two largest N below (memory a + b N^2, time c N^p)"
+                )
+                not_run.append({"tool": "dymos radau-3 node", "N": N, "reason": why,
+                                "predicted_peak_MiB": mem, "predicted_total_s": secs})  # fmt: skip
+                skipped.append(f"dymos radau-3 node N = {N}: {why}")
+                print(f"dymos N={N} skipped: {why}", flush=True)
+                continue
+            rows.append(in_child(dymos_run, N))
             say(rows[-1])
     by = {(r["tool"], r["N"]): r for r in rows}
 
     def ratio(peer: str, mine: str, key: str = "total_s") -> dict:
         return {
             str(N): by[(peer, N)][key] / by[(mine, N)][key]
-            for N in args.sizes
+            for N in sorted({n for _, n in by})
             if (peer, N) in by and (mine, N) in by
         }
 
@@ -540,7 +619,7 @@ def cart_pole_section(args) -> dict:
     return {
         "problem": "cart-pole swing-up (Kelly 2017)",
         "J_star": J_STAR,
-        "ipopt": IPOPT,
+        "ipopt": ipopt_as_toolkit(IPOPT),
         "rows": rows,
         "ratios": ratio("rockit radau-3 held", "toolkit radau-3 held"),
         "dymos_ratios": ratio("dymos radau-3 node", "toolkit radau-3 node"),
@@ -550,6 +629,7 @@ def cart_pole_section(args) -> dict:
         "work_precision": work_precision(rows, levels),
         "dymos_target": dymos_target(rows),
         "skipped": skipped,
+        "not_run": not_run,
         "load_average_start": load_start,
     }
 
@@ -574,14 +654,21 @@ def suspension_section(overrides: list[str]) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[100, 400, 1600])
-    ap.add_argument("--precision-sizes", type=int, nargs="+", default=[25, 50, 100, 200, 400])
+    ap.add_argument("--precision-sizes", type=int, nargs="+", default=[25, 50, 100, 200, 400, 800])
     ap.add_argument(
         "--dymos-sizes",
         type=int,
         nargs="+",
         default=None,
-        help="dymos's N (default: --sizes and 25, 50; OpenMDAO's dense total Jacobian and "
-        "colouring make N = 1600 take hours and gigabytes)",
+        help="dymos's N (default: --sizes and 25, 50, 100, 200, 800; a run predicted to need "
+        "more memory or time than the machine has is skipped with the measured reason)",
+    )
+    ap.add_argument(
+        "--max-run-minutes",
+        type=float,
+        default=40.0,
+        help="skip a dymos run whose total time, extrapolated from the measured ones, exceeds "
+        "this (or whose peak memory exceeds 90 %% of the machine's)",
     )
     ap.add_argument(
         "--suspension-set",
