@@ -406,8 +406,9 @@ def markdown(res: dict) -> str:
             "## Suspension co-design (problems/suspension/thesis.yaml)",
             "",
             "Both roads sharing the seven plant variables, u held over 10 samples, every plant "
-            "and state constraint; the file's IPOPT options. rockit: the same physics written as "
-            "one rockit stage (see `suspension_rockit`). Overrides: "
+            "and state constraint; the file's IPOPT options over the toolkit's defaults, the "
+            "same for both tools. rockit: the same physics written as one rockit stage (see "
+            "`suspension_rockit`). Overrides: "
             + (", ".join(sus["overrides"]) or "none")
             + ". Load average "
             + ", ".join(f"{x:.2f}" for x in sus.get("load_average_start", []))
@@ -434,39 +435,64 @@ NOTES = (
     "Build = problem construction, transcription and IPOPT set-up (dymos: OpenMDAO's setup, "
     "final_setup and its total-derivative colouring); solve = the IPOPT call (rockit's cart-pole: "
     "a second solve from the same start, its transcription kept; rockit's suspension: IPOPT's "
-    "own recorded wall time of its one solve); total = build + solve. CPU = this process's CPU "
-    "time over the whole row: every solver here runs on one thread, so on a quiet machine CPU "
-    "and total agree, and on a loaded one the CPU time is the steadier measure.",
+    "own recorded wall time of its one solve); total = build + solve. CPU = the CPU time of the "
+    "process over the whole row (dymos: of its own fresh process): every solver here runs on "
+    "one thread, so on a quiet machine CPU and total agree, and on a loaded one the CPU time is "
+    "the steadier measure.",
+    "IPOPT options: every tool gets the toolkit's, i.e. the options shown over the toolkit's "
+    "defaults (`ipopt_as_toolkit`), among them `mumps_permuting_scaling: 0`. Without it "
+    "(IPOPT's default, MUMPS's MC64 scaling) rockit's suspension took 179 iterations at 7.5 s "
+    "each at tf = 0.1 s in the previous version of this table. Measured at tf = 0.1 s, load "
+    "about 1: of the first 50 iterations' 207.5 s, 203.2 s were in the linear solver (IPOPT's "
+    "PDSystemSolverTotal) and 0.36 s in the NLP's function evaluations (already one expanded "
+    "SX graph: the Hessian 2 ms, the Jacobian 2.5 ms per call); MUMPS reported INFO(1) = -9 "
+    "and reallocated (ICNTL(14) 1000 to 4000 %), and IPOPT corrected the inertia at almost "
+    "every iteration. So neither MX evaluation, nor the road interpolants, nor the Hessian: "
+    "MUMPS's pivoting. With the toolkit's options the same NLP takes 40 iterations, 0.64 s; "
+    "with the bounds detected as bounds as well, 29 iterations, 0.43 s (the toolkit: 30).",
+    "rockit is set up as its users set it (`ROCKIT_CASADI`): `expand: True` (one SX graph) and "
+    "CasADi's `detect_simple_bounds` (rockit's Opti transcription makes every bound a general "
+    "constraint; CasADi hands the ones on single variables back to IPOPT as bounds). rockit's "
+    "build is its transcription in Python, grid point by grid point (cProfile of the suspension "
+    "at N = 100: 3.8 of 7.1 s in rockit's transcription, eval_at_integrator, substitute and one "
+    "Opti.subject_to per constraint and point; most of the rest in the NLP solver's set-up), "
+    "growing with N (5 s at N = 100, 119 s at N = 1000).",
     "Suspension in rockit: both roads in one stage (they share tf and the grid), the plant as "
-    "stage variables, u per road held over 10 samples (DirectCollocation N = 100, M = 10), the "
-    "road velocities as CasADi linear interpolants exact at every collocation time, the state "
-    "constraints on the integrator grid (every grid point, as the toolkit's), the toolkit's "
-    "scaling (states, controls, plant by their scales; the collocation equations scaled by h "
-    "as the toolkit's defects) and guess. rockit gives IPOPT the bounds as general "
-    "constraints; IPOPT then takes hundreds of iterations where the toolkit's NLP (simple "
-    "bounds) takes tens, to the same optimum (CasADi's detect_simple_bounds did not converge "
-    "in 3000). rockit has no trapezoidal collocation, so the file's own scheme is shown for "
-    "the toolkit only.",
+    "stage variables, u per road held over 10 samples (DirectCollocation with tf x rate / 10 control "
+    "intervals of M = 10), the road velocities as CasADi linear interpolants exact at every "
+    "time, the state constraints on the integrator grid (every grid point, as the toolkit's), "
+    "the toolkit's scaling (states, controls, plant by their scales; the collocation equations "
+    "scaled by h as the toolkit's defects) and guess. It reaches the toolkit's Radau-3 optimum "
+    "(J and plant) at the full thesis horizon (1 s, N = 1000) in about the toolkit's number of "
+    "iterations. rockit has no trapezoidal collocation, so the file's own scheme is shown for "
+    "the toolkit only. The toolkit runs with the file's `expand: true` (a slower set-up for a "
+    "faster solve).",
     "dymos drives IPOPT through pyOptSparse, which is not on PyPI; here it runs through "
     "`benchmarks/om_ipopt.py`, an OpenMDAO driver over cyipopt (cyipopt-wheels: IPOPT 3.14 with "
     "MUMPS) that gives IPOPT what pyOptSparseDriver gives it: the driver-scaled variables, the "
     "total Jacobian with its colouring's sparsity, and no Hessian. OpenMDAO has no second "
     "derivatives, so dymos's IPOPT runs with a quasi-Newton (L-BFGS) Hessian under any driver, "
     "the toolkit and rockit with CasADi's exact Hessian: that difference belongs to dymos, not "
-    "to the driver. OpenMDAO's total Jacobian is a dense array (rows x columns of the NLP) "
-    "filled through the colouring, so its memory grows with N^2. ScipyOptimizeDriver (SLSQP, "
-    "trust-constr) was not used: dense, one constraint function per row, not what a dymos user "
-    "would run at these sizes.",
+    "to the driver. ScipyOptimizeDriver (SLSQP, trust-constr) was not used: dense, one "
+    "constraint function per row, not what a dymos user would run at these sizes.",
+    "dymos's memory: OpenMDAO's total Jacobian is a dense array (rows x columns of the NLP) "
+    "filled through the colouring, so the peak memory grows with N^2 (measured per run in a "
+    "fresh process, VmHWM: see the line under the table). From the runs at N = 400 and 800 "
+    "the peak at N = 1600 would be about 29 GiB, more than the machine's 24 GiB (shared, no "
+    "swap), so N = 1600 is not run; its time would have been within the limit.",
     "dymos: its own cart-pole ODE (dymos.examples.cart_pole, the same equations), Radau of "
     "order 3 (three LGR collocation nodes per segment, as the toolkit's Radau-3), compressed, "
     "controls at every node with value continuity (no rate continuity), the F^2 cost as a state, "
     "the example's control scaling (ref 0.01).",
-    "Where a peer wins (see the table): dymos's controls (values at all four nodes of a "
-    "segment, continuous across segments) are as accurate per interval as the toolkit's Radau "
-    "node controls at N = 100 and slightly more accurate at N = 400; with the force held per "
-    "interval rockit's IPOPT needs fewer iterations than the toolkit's at N = 1600 (the same "
-    "NLP, scaled differently), so rockit's solve alone can be as fast or faster there; its "
-    "build is what costs it. The toolkit's held force (rockit's only control kind) is far less "
+    "Where a peer wins (see the tables): rockit's solve is faster than the toolkit's at every "
+    "N with the force held (about 2-3x on the cart-pole, in fewer iterations at N = 1600: 13 "
+    "against 28, the same NLP scaled differently) and on the suspension at N = 1000 (10.6 s "
+    "against 13.2 s); rockit's build is what costs it: 24-62x the toolkit's on the cart-pole, "
+    "3.6x on the suspension (where the toolkit expands its NLP too). dymos's controls "
+    "(values at all four nodes of a segment, continuous across segments) are as accurate per "
+    "interval as the toolkit's Radau node controls at N = 100 and more accurate at N = 400; "
+    "at N = 25 and 50, where fixed costs dominate, the toolkit is less than 20x faster than "
+    "dymos (see the ratios). The toolkit's held force (rockit's only control kind) is far less "
     "accurate per interval than node controls, which is why they are the toolkit's default.",
 )
 
@@ -509,11 +535,18 @@ def timed(fn, *args, **kw) -> dict:
     return r
 
 
-def _measured(fn, args: tuple) -> dict:
-    import resource
+def peak_rss_MiB() -> float:
+    """This process's peak resident memory: Linux's VmHWM, which starts afresh at exec (the
+    ru_maxrss of getrusage does not: a spawned child inherits its parent's high-water mark)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    raise OSError("no VmHWM in /proc/self/status")
 
+
+def _measured(fn, args: tuple) -> dict:
     r = timed(fn, *args)
-    r["peak_rss_MiB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    r["peak_rss_MiB"] = peak_rss_MiB()
     return r
 
 

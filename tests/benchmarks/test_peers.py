@@ -62,3 +62,36 @@ def test_rockit_suspension_is_the_toolkits_problem():
     assert mine["status"] == theirs["status"] == "Solve_Succeeded"
     assert theirs["objective"] == pytest.approx(mine["objective"], rel=1e-6)
     assert math.isfinite(mine["objective"]) and mine["objective"] > 0
+
+
+def test_peers_get_the_toolkits_ipopt_options():
+    """Every peer runs the IPOPT the toolkit runs: its defaults (MUMPS without its permuting
+    scaling) under the benchmark's options, without the print options."""
+    import peers
+
+    from codesign_ocp.solver import DEFAULT_IPOPT
+
+    opts = peers.ipopt_as_toolkit({"tol": 1e-6, "mu_strategy": "adaptive"})
+    assert opts["mumps_permuting_scaling"] == DEFAULT_IPOPT["ipopt.mumps_permuting_scaling"]
+    assert opts["tol"] == 1e-6 and opts["mu_strategy"] == "adaptive"
+    assert "print_level" not in opts and "sb" not in opts
+
+
+def test_prediction_of_a_skipped_run_follows_the_measured_growth():
+    """Memory a + b N^2 and time c N^p through the two largest measured runs: exact on data
+    that follow those laws, the smaller runs and rows without a memory reading ignored."""
+    import peers
+
+    def row(N, mem, t):
+        return {"N": N, "peak_rss_MiB": mem, "total_s": t}
+
+    rows = [
+        row(25, 999.0, 99.0),  # off the laws, and not among the two largest: ignored
+        row(400, 200 + 1e-3 * 400**2, 2e-4 * 400**1.5),
+        row(800, 200 + 1e-3 * 800**2, 2e-4 * 800**1.5),
+        {"N": 5000, "total_s": 1.0},  # a toolkit row: no memory reading
+    ]
+    mem, t = peers.predicted(rows, 1600)
+    assert mem == pytest.approx(200 + 1e-3 * 1600**2)
+    assert t == pytest.approx(2e-4 * 1600**1.5)
+    assert peers.predicted([rows[1]], 1600) is None
