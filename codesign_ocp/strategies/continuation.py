@@ -39,7 +39,16 @@ solved in stages:
    final solution refined over new meshes (`codesign_ocp.refine`, round 0 being that solution,
    every round at the last parameter values), the refined one reported;
 6. if the problem has a ``validation`` extension (``(design) -> dict``) and ``validate`` is
-   set, its record is stored as ``validation`` in the result (summary.json of a run).
+   set, its record is stored as ``validation`` in the result (summary.json of a run);
+7. ``validated_choice`` (with ``design_search: hook``, without ``refine``): when the final
+   design breaks a limit of that validation, the NLP is solved again from the search's
+   trajectory with each design variable within ``choice_box`` x its bound range of the
+   searched design, and that design is reported if its validation holds every limit, with
+   ``design_source`` saying why and the NLP's own optimum and its validation under
+   ``nlp_optimum``. The NLP's model is a reduced one (a tether at rest, say): an optimum a
+   hair lower on it, far from the searched design, can break a limit of the validation
+   model, and a reported design has to hold there. (The searched design itself is seldom a
+   point of the NLP: the search's model is coarser still.)
 
 Options come from the problem file's ``strategy.options``.
 """
@@ -66,12 +75,17 @@ class ContinuationResult(RefinedResult):
     the mesh refinement's rounds (if refined)."""
 
     validation: dict | None = None
+    design_source: str | None = None  # set when the reported design is not the NLP's optimum
+    nlp_optimum: dict | None = None  # then: the NLP's optimum and its validation
 
     def to_dict(self) -> dict:
         """The result, with the problem's validation and the refinement if any."""
         d = super().to_dict()
         if self.validation is not None:
             d["validation"] = self.validation
+        if self.design_source is not None:
+            d["design_source"] = self.design_source
+            d["nlp_optimum"] = self.nlp_optimum
         return d
 
 
@@ -334,6 +348,19 @@ OPTIONS = (
         "run the model component's validation extension on the final design, if it has one",
     ),
     Option(
+        "validated_choice",
+        "bool",
+        False,
+        "if the final design breaks a limit of the validation, solve the NLP again near the "
+        "searched design (`choice_box`); report that design if its validation holds",
+    ),
+    Option(
+        "choice_box",
+        "positive number",
+        0.1,
+        "validated_choice's box around the searched design, a fraction of each bound range",
+    ),
+    Option(
         "refine",
         "mapping",
         None,
@@ -368,6 +395,8 @@ def continuation(
     restore_max_iter: int | None,
     design_search: str | None,
     refine: dict | None,
+    validated_choice: bool,
+    choice_box: float,
 ) -> StrategyResult:
     """The simultaneous NLP solved in stages (see the module docstring)."""
     setup = CoDesignSetup(problem, transcription, solver_options)
@@ -381,9 +410,20 @@ def continuation(
         if not values:
             raise ProblemError("continuation: `values` is needed with `parameter`")
     params = {parameter: float(values[0])} if parameter else {}
+    if validated_choice and design_search is None:
+        raise ProblemError(
+            "strategy.options.validated_choice: needs design_search: hook (it solves again "
+            "near the searched design)"
+        )
+    if validated_choice and refine is not None:
+        raise ProblemError(
+            "strategy.options.validated_choice: cannot be combined with mesh refinement "
+            "(solver.refine or --refine): the searched design's NLP is on the unrefined mesh"
+        )
     stages = running_stages()
     t0 = time.perf_counter()
     fixed = problem.initial_design()
+    alternative = None
     sim_params = {**params, **(start_parameters or {})}
     if design_search is not None:
         found = _design_search(problem, params)
@@ -397,6 +437,12 @@ def continuation(
         else:
             w0 = collocation_simulation_guess(setup, sim_params, design=fixed, x0=found.get("x0"))
             how = "simulation at the searched design"
+        if validated_choice:
+            box, w_searched = _box(setup, fixed, float(choice_box)), w0
+            alternative = (
+                float(choice_box),
+                lambda: solver.solve(guess=w_searched, design_bounds=box, parameters=params),
+            )
     else:
         w0, how = _start(setup, start, guess, sim_params)
     stages.append(
@@ -414,7 +460,9 @@ def continuation(
         # straight to the full problem from the search's design and trajectory
         final = solver.solve(guess=w0, parameters=params)
         stages.append(stage_summary("full design bounds, from the searched design", final))
-        return _result(problem, final, stages, validate, _refined(setup, final, params, refine))
+        return _result(
+            problem, final, stages, validate, _refined(setup, final, params, refine), alternative
+        )
     if fixed_start or design_step <= 0:
         cur = solver.solve(guess=w0, fixed=fixed, parameters=params)
         label = "searched design fixed" if design_search else "initial design fixed"
@@ -455,7 +503,8 @@ def continuation(
             guess=best.w, parameters=best_params, warm_start=best if warm and best.success else None
         )
         stages.append(stage_summary("full design bounds", final))
-    return _result(problem, final, stages, validate, _refined(setup, final, best_params, refine))
+    refinement = _refined(setup, final, best_params, refine)
+    return _result(problem, final, stages, validate, refinement, alternative)
 
 
 def _refined(setup: CoDesignSetup, final: Solution, params: dict, options: dict | None):
@@ -476,38 +525,115 @@ def _refined(setup: CoDesignSetup, final: Solution, params: dict, options: dict 
     )
 
 
+def _validated(hook, sol: Solution, check: dict | None = None) -> dict:
+    """The problem's validation of the solution's design (or `check`, its validation already
+    run), each record beside the NLP's own cost of its case (see `_result`)."""
+    t = time.perf_counter()
+    check = dict(hook(dict(sol.design))) if check is None else check
+    # a single record, or records keyed by case: the one marked `same_as_nlp` is the
+    # NLP's own case, compared with its objective; one marked `nlp_scenario` is compared
+    # with that scenario's cost terms (an NLP of several scenarios)
+    for rec in _records(check).values():
+        if rec.get("nlp_scenario") in sol.objective_terms:
+            nlp_cost = sum(sol.objective_terms[rec["nlp_scenario"]].values())
+        elif rec is check or rec.get("same_as_nlp"):
+            nlp_cost = sol.objective
+        else:
+            continue
+        rec.setdefault("nlp_objective", nlp_cost)
+        if isinstance(rec.get("cost"), float) and nlp_cost:
+            rec["relative_difference"] = (rec["cost"] - nlp_cost) / abs(nlp_cost)
+    if "cost" in check:
+        check["time_s"] = time.perf_counter() - t
+    return check
+
+
+def _records(check: dict) -> dict[str, dict]:
+    """The validation's records by case (a single record: case "")."""
+    if "cost" in check:
+        return {"": check}
+    return {k: v for k, v in check.items() if isinstance(v, dict)}
+
+
+def _broken(name: str, lim: dict) -> str:
+    """One broken limit of a validation record, in words."""
+    if "min" in lim and lim["min"] < lim["lb"]:
+        return f"{name} {lim['min']:.4g} below {lim['lb']:g} at t = {lim['t_min']:.4g} s"
+    return f"{name} {lim['max']:.4g} above {lim['ub']:g} at t = {lim['t_max']:.4g} s"
+
+
+def broken_limits(check: dict) -> list[str]:
+    """What a validation says failed, case by case ("long: ground_clearance 0.0019 below 1 at
+    t = 129.2 s"); empty when every record holds its limits (a record without
+    ``within_limits`` holds)."""
+    out = []
+    for case, rec in _records(check).items():
+        if rec.get("within_limits", True) is True:
+            continue
+        where = f"{case}: " if case else ""
+        bad = [_broken(name, lim) for name, lim in (rec.get("limits") or {}).items()
+               if not lim.get("ok", True)]  # fmt: skip
+        if not rec.get("completed", True):
+            bad.insert(0, str(rec.get("message") or "did not complete"))
+        out.append(where + ("; ".join(bad) or "not within limits"))
+    return out
+
+
 def _result(
-    problem: Problem, sol: Solution, stages: list, validate: bool, refinement=None
+    problem: Problem,
+    sol: Solution,
+    stages: list,
+    validate: bool,
+    refinement=None,
+    alternative: tuple[float, Any] | None = None,
 ) -> StrategyResult:
     """The strategy's result, with the problem's own check of the design if it has one (e.g.
-    re-simulation with a finer model); a refinement's final solution in place of `sol`."""
+    re-simulation with a finer model); a refinement's final solution in place of `sol`.
+    `alternative`: (its box, a solve of the NLP near the searched design), reported instead
+    when the final design breaks a validated limit and that solve's design does not."""
     status = sol.status
     if refinement is not None:
         stages += refinement_stages(refinement.rounds[1:])  # round 0 is `sol`, already a stage
         sol, status = refinement.solution, refined_status(refinement)
     hook = problem.extensions.validation
-    check = None
-    if validate and hook is not None:
+    check = _validated(hook, sol) if validate and hook is not None else None
+    source = optimum = None
+    broken = broken_limits(check) if check is not None and alternative is not None else []
+    if broken:
+        box, solve_near = alternative
+        near = solve_near()
+        name = f"design within {box:g} of each range of the searched design"
+        stages.append(stage_summary(f"{name} (the NLP's optimum breaks a limit)", near))
         t = time.perf_counter()
-        check = dict(hook(dict(sol.design)))
-        # a single record, or records keyed by case: the one marked `same_as_nlp` is the
-        # NLP's own case, compared with its objective; one marked `nlp_scenario` is compared
-        # with that scenario's cost terms (an NLP of several scenarios)
-        records = [check] if "cost" in check else [
-            v for v in check.values() if isinstance(v, dict)
-        ]  # fmt: skip
-        for rec in records:
-            if rec.get("nlp_scenario") in sol.objective_terms:
-                nlp_cost = sum(sol.objective_terms[rec["nlp_scenario"]].values())
-            elif rec is check or rec.get("same_as_nlp"):
-                nlp_cost = sol.objective
-            else:
-                continue
-            rec.setdefault("nlp_objective", nlp_cost)
-            if isinstance(rec.get("cost"), float) and nlp_cost:
-                rec["relative_difference"] = (rec["cost"] - nlp_cost) / abs(nlp_cost)
-        if "cost" in check:
-            check["time_s"] = time.perf_counter() - t
+        other = dict(hook(dict(near.design))) if near.success else None
+        held = other is not None and not broken_limits(other)
+        if other is not None:
+            stages.append(
+                {
+                    "stage": "validation of that design",
+                    "status": "within limits" if held else "limits broken",
+                    "success": held,
+                    "objective": None,
+                    "iterations": 0,
+                    "time_build_s": 0.0,
+                    "time_solve_s": time.perf_counter() - t,
+                }
+            )
+        if held:
+            optimum = {
+                "design": dict(sol.design),
+                "objective": sol.objective,
+                "status": status,
+                "broken_limits": broken,
+                "validation": check,
+            }
+            source = (
+                f"the NLP with the {name} (objective {near.objective:.6g}): the NLP's optimum "
+                f"(objective {sol.objective:.6g}) breaks a limit of the validation model ("
+                + "; ".join(broken)
+                + "), this design holds them all"
+            )
+            sol, status, check = near, near.status, _validated(hook, near, other)
     return ContinuationResult(
         "continuation",
         sol,
@@ -518,4 +644,6 @@ def _result(
         stages,
         refinement=refinement,
         validation=check,
+        design_source=source,
+        nlp_optimum=optimum,
     )
