@@ -2,18 +2,22 @@
 
 Cart-pole: Kelly (2017) swing-up (examples.cart_pole): T = 2 s, move 1 m, |F| <= 20 N,
 |q1| <= 2 m, J = int F^2 dt; continuous optimum J* = 58.8076674582 (Legendre-3, N = 200 and 400
-agree to 3e-10). Same IPOPT (tol 1e-8, MUMPS, print level 0), same scheme where both have it:
-Radau collocation of degree 3 on N intervals.
+agree to 3e-10). The same IPOPT options for every tool, the toolkit's (tol 1e-8, MUMPS
+without its permuting scaling: `ipopt_as_toolkit`), same scheme where both have it: Radau
+collocation of degree 3 on N intervals.
 
 - toolkit, held force (`parameterization: constant`, what rockit's controls are): the
   like-for-like comparison with rockit;
 - toolkit, node controls (its default) and Legendre-3 nodes: its best settings, for the
   work-precision view (time to reach a given objective error) and the comparison with dymos;
 - rockit (`pip install -e '.[peers]'`): DirectCollocation(degree=3, scheme="radau"), controls
-  held per interval, Opti/MX as rockit builds it;
+  held per interval, Opti as rockit builds it, expanded to SX and with the simple bounds
+  detected (`ROCKIT_CASADI`), as a rockit user sets the solver up;
 - dymos (`pip install -e '.[peers]'`): Radau of order 3, controls at the nodes, IPOPT through
   cyipopt by the OpenMDAO driver of benchmarks/om_ipopt.py (pyOptSparse is not on PyPI; see
-  the notes in the generated Markdown for why the comparison is fair and where it is not).
+  the notes in the generated Markdown for why the comparison is fair and where it is not);
+  each run in a fresh process, its peak memory recorded, and a run whose memory or time,
+  extrapolated from the runs before, exceeds the machine is skipped with that reason.
 
 Suspension: the simultaneous co-design of problems/suspension/thesis.yaml (two roads sharing
 the plant, u held over 10 samples), by the toolkit (Radau-3, and the file's own trapezoidal
@@ -24,8 +28,9 @@ second solve from the same start, its transcription and solver kept); total = bu
 Writes benchmarks/results/peers.json and peers.md. Peers that are not installed are skipped
 with the reason.
 
-    python benchmarks/peers.py [--sizes 100 400 1600] [--precision-sizes 25 50 100 200 400]
-                               [--dymos-sizes 25 50 100 400] [--suspension-set KEY=VALUE]
+    python benchmarks/peers.py [--sizes 100 400 1600] [--precision-sizes 25 50 100 200 400 800]
+                               [--dymos-sizes 25 50 100 200 400 800 1600]
+                               [--max-run-minutes 40] [--suspension-set KEY=VALUE]
                                [--no-suspension]
 """
 
@@ -45,10 +50,27 @@ import numpy as np
 from codesign_ocp import examples
 from codesign_ocp.atomic import write_json, write_text
 from codesign_ocp.nlp import TranscribedNLP
-from codesign_ocp.solver import Solver
+from codesign_ocp.solver import DEFAULT_IPOPT, Solver
 
 J_STAR = 58.8076674582
 IPOPT = {"tol": 1e-8, "max_iter": 3000, "linear_solver": "mumps"}
+
+
+def ipopt_as_toolkit(options: dict) -> dict:
+    """The IPOPT options the toolkit's Solver runs with when given `options` (its defaults
+    under them, among which MUMPS without its MC64 permuting scaling: see DEFAULT_IPOPT), by
+    bare name and without the print options: what every peer is given, so all run one IPOPT.
+    Without it rockit's suspension took 179 iterations at 7.5 s each (tf = 0.1 s): MUMPS delayed
+    pivots and reallocated its memory, IPOPT corrected the inertia at almost every iteration."""
+    merged = {k[6:]: v for k, v in DEFAULT_IPOPT.items() if k.startswith("ipopt.")}
+    merged.update(options)
+    return {k: v for k, v in merged.items() if k not in ("print_level", "sb")}
+
+
+#: CasADi options a rockit user gives the NLP solver: one SX graph (rockit's own examples do),
+#: and the bounds on single variables passed to IPOPT as bounds (rockit's Opti transcription
+#: makes every bound a general constraint; CasADi's nlpsol detects them back)
+ROCKIT_CASADI = {"expand": True, "detect_simple_bounds": True}
 
 
 def toolkit(N: int, scheme: str = "radau", degree: int = 3, held: bool = False) -> dict:
@@ -89,8 +111,9 @@ def rockit_run(N: int) -> dict:
         ocp.subject_to(ocp.at_tf(x) == v1)
     ocp.set_initial(q1, ocp.t / 2)
     ocp.set_initial(q2, math.pi * ocp.t / 2)
-    opts = {f"ipopt.{k}": v for k, v in IPOPT.items()}
-    ocp.solver("ipopt", {**opts, "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False})
+    opts = {f"ipopt.{k}": v for k, v in ipopt_as_toolkit(IPOPT).items()}
+    opts.update({"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False})
+    ocp.solver("ipopt", {**opts, **ROCKIT_CASADI})
     ocp.method(rockit.DirectCollocation(N=N, degree=3, scheme="radau"))
     sol = ocp.solve()
     total = time.perf_counter() - t
@@ -144,7 +167,7 @@ def dymos_run(N: int, scheme: str = "radau") -> dict:
         phase.add_parameter(name, val=val, opt=False, static_target=True)
     phase.add_objective("energy", loc="final")
     p.driver = CyIpoptDriver()
-    p.driver.opt_settings.update({**IPOPT, "print_level": 0, "sb": "yes"})
+    p.driver.opt_settings.update({**ipopt_as_toolkit(IPOPT), "print_level": 0, "sb": "yes"})
     p.driver.declare_coloring(show_summary=False)
     p.setup(check=False)
     phase.set_time_val(initial=0.0, duration=2.0)
@@ -256,10 +279,10 @@ def suspension_rockit(overrides: list[str], degree: int = 3, print_level: int = 
         ocp.subject_to(ocp.at_t0(g) <= 0)
     ocp.add_objective(J)
     opts = {k: v for k, v in spec.solver_options.items() if k != "expand"}
-    ipopt = {f"ipopt.{k}": v for k, v in opts.items()}
+    ipopt = {f"ipopt.{k}": v for k, v in ipopt_as_toolkit(opts).items()}
     ipopt.update({"ipopt.print_level": print_level, "ipopt.sb": "yes"})
-    ocp.solver("ipopt", {**ipopt, "print_time": print_level > 0, "record_time": True,
-                         "expand": True})  # fmt: skip
+    ocp.solver("ipopt", {**ipopt, **ROCKIT_CASADI, "print_time": print_level > 0,
+                         "record_time": True})  # fmt: skip
     ocp.method(rockit.DirectCollocation(N=N // cfg.hold, M=cfg.hold, degree=degree, scheme="radau"))
     sol = ocp.solve()
     total = time.perf_counter() - t
@@ -344,6 +367,12 @@ def markdown(res: dict) -> str:
             *TABLE_HEAD,
         ]
         lines += [fmt_row(r) for r in res["rows"]]
+        lines += [f"| {r['tool']} | {r['N']} | – | – | – | – | – | – | – | not run: "
+                  f"{r['reason']} |" for r in res.get("not_run", [])]  # fmt: skip
+        mem = [r for r in res["rows"] if "peak_rss_MiB" in r]
+        if mem:
+            lines += ["", "Peak memory of each dymos run (a fresh process each): " + ", ".join(
+                f"N = {r['N']}: {r['peak_rss_MiB']:.0f} MiB" for r in mem) + "."]  # fmt: skip
     for key, text in (
         ("ratios", "rockit / toolkit (both Radau-3 with the force held per interval)"),
         ("dymos_ratios", "dymos / toolkit (both Radau-3 with node controls)"),
@@ -377,8 +406,9 @@ def markdown(res: dict) -> str:
             "## Suspension co-design (problems/suspension/thesis.yaml)",
             "",
             "Both roads sharing the seven plant variables, u held over 10 samples, every plant "
-            "and state constraint; the file's IPOPT options. rockit: the same physics written as "
-            "one rockit stage (see `suspension_rockit`). Overrides: "
+            "and state constraint; the file's IPOPT options over the toolkit's defaults, the "
+            "same for both tools. rockit: the same physics written as one rockit stage (see "
+            "`suspension_rockit`). Overrides: "
             + (", ".join(sus["overrides"]) or "none")
             + ". Load average "
             + ", ".join(f"{x:.2f}" for x in sus.get("load_average_start", []))
@@ -405,39 +435,64 @@ NOTES = (
     "Build = problem construction, transcription and IPOPT set-up (dymos: OpenMDAO's setup, "
     "final_setup and its total-derivative colouring); solve = the IPOPT call (rockit's cart-pole: "
     "a second solve from the same start, its transcription kept; rockit's suspension: IPOPT's "
-    "own recorded wall time of its one solve); total = build + solve. CPU = this process's CPU "
-    "time over the whole row: every solver here runs on one thread, so on a quiet machine CPU "
-    "and total agree, and on a loaded one the CPU time is the steadier measure.",
+    "own recorded wall time of its one solve); total = build + solve. CPU = the CPU time of the "
+    "process over the whole row (dymos: of its own fresh process): every solver here runs on "
+    "one thread, so on a quiet machine CPU and total agree, and on a loaded one the CPU time is "
+    "the steadier measure.",
+    "IPOPT options: every tool gets the toolkit's, i.e. the options shown over the toolkit's "
+    "defaults (`ipopt_as_toolkit`), among them `mumps_permuting_scaling: 0`. Without it "
+    "(IPOPT's default, MUMPS's MC64 scaling) rockit's suspension took 179 iterations at 7.5 s "
+    "each at tf = 0.1 s in the previous version of this table. Measured at tf = 0.1 s, load "
+    "about 1: of the first 50 iterations' 207.5 s, 203.2 s were in the linear solver (IPOPT's "
+    "PDSystemSolverTotal) and 0.36 s in the NLP's function evaluations (already one expanded "
+    "SX graph: the Hessian 2 ms, the Jacobian 2.5 ms per call); MUMPS reported INFO(1) = -9 "
+    "and reallocated (ICNTL(14) 1000 to 4000 %), and IPOPT corrected the inertia at almost "
+    "every iteration. So neither MX evaluation, nor the road interpolants, nor the Hessian: "
+    "MUMPS's pivoting. With the toolkit's options the same NLP takes 40 iterations, 0.64 s; "
+    "with the bounds detected as bounds as well, 29 iterations, 0.43 s (the toolkit: 30).",
+    "rockit is set up as its users set it (`ROCKIT_CASADI`): `expand: True` (one SX graph) and "
+    "CasADi's `detect_simple_bounds` (rockit's Opti transcription makes every bound a general "
+    "constraint; CasADi hands the ones on single variables back to IPOPT as bounds). rockit's "
+    "build is its transcription in Python, grid point by grid point (cProfile of the suspension "
+    "at N = 100: 3.8 of 7.1 s in rockit's transcription, eval_at_integrator, substitute and one "
+    "Opti.subject_to per constraint and point; most of the rest in the NLP solver's set-up), "
+    "growing with N (5 s at N = 100, 119 s at N = 1000).",
     "Suspension in rockit: both roads in one stage (they share tf and the grid), the plant as "
-    "stage variables, u per road held over 10 samples (DirectCollocation N = 100, M = 10), the "
-    "road velocities as CasADi linear interpolants exact at every collocation time, the state "
-    "constraints on the integrator grid (every grid point, as the toolkit's), the toolkit's "
-    "scaling (states, controls, plant by their scales; the collocation equations scaled by h "
-    "as the toolkit's defects) and guess. rockit gives IPOPT the bounds as general "
-    "constraints; IPOPT then takes hundreds of iterations where the toolkit's NLP (simple "
-    "bounds) takes tens, to the same optimum (CasADi's detect_simple_bounds did not converge "
-    "in 3000). rockit has no trapezoidal collocation, so the file's own scheme is shown for "
-    "the toolkit only.",
+    "stage variables, u per road held over 10 samples (DirectCollocation with tf x rate / 10 "
+    "control intervals of M = 10), the road velocities as CasADi linear interpolants exact at "
+    "every collocation time, the state constraints on the integrator grid (every grid point, as "
+    "the toolkit's), the toolkit's scaling (states, controls, plant by their scales; the "
+    "collocation equations scaled by h as the toolkit's defects) and guess. It reaches the "
+    "toolkit's Radau-3 optimum (J and plant) at the full thesis horizon (1 s, N = 1000) in about "
+    "the toolkit's number of iterations. rockit has no trapezoidal collocation, so the file's own "
+    "scheme is shown for the toolkit only. The toolkit runs with the file's `expand: true` (a "
+    "slower set-up for a faster solve).",
     "dymos drives IPOPT through pyOptSparse, which is not on PyPI; here it runs through "
     "`benchmarks/om_ipopt.py`, an OpenMDAO driver over cyipopt (cyipopt-wheels: IPOPT 3.14 with "
     "MUMPS) that gives IPOPT what pyOptSparseDriver gives it: the driver-scaled variables, the "
     "total Jacobian with its colouring's sparsity, and no Hessian. OpenMDAO has no second "
     "derivatives, so dymos's IPOPT runs with a quasi-Newton (L-BFGS) Hessian under any driver, "
     "the toolkit and rockit with CasADi's exact Hessian: that difference belongs to dymos, not "
-    "to the driver. OpenMDAO's total Jacobian is a dense array (rows x columns of the NLP) "
-    "filled through the colouring, so its memory grows with N^2. ScipyOptimizeDriver (SLSQP, "
-    "trust-constr) was not used: dense, one constraint function per row, not what a dymos user "
-    "would run at these sizes.",
+    "to the driver. ScipyOptimizeDriver (SLSQP, trust-constr) was not used: dense, one "
+    "constraint function per row, not what a dymos user would run at these sizes.",
+    "dymos's memory: OpenMDAO's total Jacobian is a dense array (rows x columns of the NLP) "
+    "filled through the colouring, so the peak memory grows with N^2 (measured per run in a "
+    "fresh process, VmHWM: see the line under the table). From the runs at N = 400 and 800 "
+    "the peak at N = 1600 would be about 29 GiB, more than the machine's 24 GiB (shared, no "
+    "swap), so N = 1600 is not run; its time would have been within the limit.",
     "dymos: its own cart-pole ODE (dymos.examples.cart_pole, the same equations), Radau of "
     "order 3 (three LGR collocation nodes per segment, as the toolkit's Radau-3), compressed, "
     "controls at every node with value continuity (no rate continuity), the F^2 cost as a state, "
     "the example's control scaling (ref 0.01).",
-    "Where a peer wins (see the table): dymos's controls (values at all four nodes of a "
-    "segment, continuous across segments) are as accurate per interval as the toolkit's Radau "
-    "node controls at N = 100 and slightly more accurate at N = 400; with the force held per "
-    "interval rockit's IPOPT needs fewer iterations than the toolkit's at N = 1600 (the same "
-    "NLP, scaled differently), so rockit's solve alone can be as fast or faster there; its "
-    "build is what costs it. The toolkit's held force (rockit's only control kind) is far less "
+    "Where a peer wins (see the tables): rockit's solve is faster than the toolkit's at every "
+    "N with the force held (about 2-3x on the cart-pole, in fewer iterations at N = 1600: 13 "
+    "against 28, the same NLP scaled differently) and on the suspension at N = 1000 (10.6 s "
+    "against 13.2 s); rockit's build is what costs it: 24-62x the toolkit's on the cart-pole, "
+    "3.6x on the suspension (where the toolkit expands its NLP too). dymos's controls "
+    "(values at all four nodes of a segment, continuous across segments) are as accurate per "
+    "interval as the toolkit's Radau node controls at N = 100 and more accurate at N = 400; "
+    "at N = 25 and 50, where fixed costs dominate, the toolkit is less than 20x faster than "
+    "dymos (see the ratios). The toolkit's held force (rockit's only control kind) is far less "
     "accurate per interval than node controls, which is why they are the toolkit's default.",
 )
 
@@ -478,6 +533,47 @@ def timed(fn, *args, **kw) -> dict:
     r = fn(*args, **kw)
     r["cpu_s"] = time.process_time() - c
     return r
+
+
+def peak_rss_MiB() -> float:
+    """This process's peak resident memory: Linux's VmHWM, which starts afresh at exec (the
+    ru_maxrss of getrusage does not: a spawned child inherits its parent's high-water mark)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    raise OSError("no VmHWM in /proc/self/status")
+
+
+def _measured(fn, args: tuple) -> dict:
+    r = timed(fn, *args)
+    r["peak_rss_MiB"] = peak_rss_MiB()
+    return r
+
+
+def in_child(fn, *args) -> dict:
+    """fn's timed row computed in a fresh process (spawned: nothing inherited), with that
+    process's peak resident memory (`peak_rss_MiB`), which a run in this process would hide
+    under the high-water mark of the runs before it."""
+    import multiprocessing as mp
+
+    with mp.get_context("spawn").Pool(1) as pool:
+        return pool.apply(_measured, (fn, args))
+
+
+def predicted(rows: list[dict], N: int) -> tuple[float, float] | None:
+    """(peak memory [MiB], total time [s]) at N from the two largest measured runs: memory
+    a + b N^2 (OpenMDAO's dense total Jacobian), time c N^p."""
+    done = sorted((r for r in rows if "peak_rss_MiB" in r), key=lambda r: r["N"])[-2:]
+    if len(done) < 2 or done[0]["N"] == done[1]["N"]:
+        return None
+    (n1, m1, t1), (n2, m2, t2) = ((r["N"], r["peak_rss_MiB"], r["total_s"]) for r in done)
+    b = (m2 - m1) / (n2**2 - n1**2)
+    p = math.log(t2 / t1) / math.log(n2 / n1)
+    return m2 + b * (N**2 - n2**2), t2 * (N / n2) ** p
+
+
+def machine_memory_MiB() -> float:
+    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**20
 
 
 def say(r: dict) -> None:
@@ -523,16 +619,32 @@ def cart_pole_section(args) -> dict:
         say(rows[-1])
         rows.append(timed(toolkit, N, "legendre", 3))
         say(rows[-1])
+    not_run: list[dict] = []  # rows skipped for a measured reason
     if not no_dymos:
-        for N in sorted(set(args.dymos_sizes or [25, 50, *args.sizes])):
-            rows.append(timed(dymos_run, N))
+        limit_MiB, limit_s = 0.9 * machine_memory_MiB(), 60 * args.max_run_minutes
+        for N in sorted(set(args.dymos_sizes or [25, 50, 100, 200, 800, *args.sizes])):
+            guess = predicted(rows, N)
+            if guess and (guess[0] > limit_MiB or guess[1] > limit_s):
+                mem, secs = guess
+                why = (
+                    f"predicted peak memory {mem / 1024:.1f} GiB (90 % of the machine: "
+                    f"{limit_MiB / 1024:.1f} GiB) and total time {secs / 60:.0f} min (limit "
+                    f"{args.max_run_minutes:g} min), extrapolated from the measured runs at "
+                    "the two largest N below (memory a + b N^2, time c N^p)"
+                )
+                not_run.append({"tool": "dymos radau-3 node", "N": N, "reason": why,
+                                "predicted_peak_MiB": mem, "predicted_total_s": secs})  # fmt: skip
+                skipped.append(f"dymos radau-3 node N = {N}: {why}")
+                print(f"dymos N={N} skipped: {why}", flush=True)
+                continue
+            rows.append(in_child(dymos_run, N))
             say(rows[-1])
     by = {(r["tool"], r["N"]): r for r in rows}
 
     def ratio(peer: str, mine: str, key: str = "total_s") -> dict:
         return {
             str(N): by[(peer, N)][key] / by[(mine, N)][key]
-            for N in args.sizes
+            for N in sorted({n for _, n in by})
             if (peer, N) in by and (mine, N) in by
         }
 
@@ -540,7 +652,7 @@ def cart_pole_section(args) -> dict:
     return {
         "problem": "cart-pole swing-up (Kelly 2017)",
         "J_star": J_STAR,
-        "ipopt": IPOPT,
+        "ipopt": ipopt_as_toolkit(IPOPT),
         "rows": rows,
         "ratios": ratio("rockit radau-3 held", "toolkit radau-3 held"),
         "dymos_ratios": ratio("dymos radau-3 node", "toolkit radau-3 node"),
@@ -550,6 +662,7 @@ def cart_pole_section(args) -> dict:
         "work_precision": work_precision(rows, levels),
         "dymos_target": dymos_target(rows),
         "skipped": skipped,
+        "not_run": not_run,
         "load_average_start": load_start,
     }
 
@@ -574,14 +687,21 @@ def suspension_section(overrides: list[str]) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[100, 400, 1600])
-    ap.add_argument("--precision-sizes", type=int, nargs="+", default=[25, 50, 100, 200, 400])
+    ap.add_argument("--precision-sizes", type=int, nargs="+", default=[25, 50, 100, 200, 400, 800])
     ap.add_argument(
         "--dymos-sizes",
         type=int,
         nargs="+",
         default=None,
-        help="dymos's N (default: --sizes and 25, 50; OpenMDAO's dense total Jacobian and "
-        "colouring make N = 1600 take hours and gigabytes)",
+        help="dymos's N (default: --sizes and 25, 50, 100, 200, 800; a run predicted to need "
+        "more memory or time than the machine has is skipped with the measured reason)",
+    )
+    ap.add_argument(
+        "--max-run-minutes",
+        type=float,
+        default=40.0,
+        help="skip a dymos run whose total time, extrapolated from the measured ones, exceeds "
+        "this (or whose peak memory exceeds 90 %% of the machine's)",
     )
     ap.add_argument(
         "--suspension-set",
