@@ -200,11 +200,21 @@ def suspension_spec(overrides: list[str], scheme: str, degree: int):
     return spec, {**spec.transcription, "scheme": scheme, "degree": degree}
 
 
-def suspension_toolkit(overrides: list[str], scheme: str = "radau", degree: int = 3) -> dict:
+#: the toolkit's own options that pay on the suspension's Radau-3 NLP at the full horizon: the
+#: design lifted (no dense design rows in the Hessian: set-up 22 s -> 2 s) and the derivatives
+#: formed block by block (docs/architecture.md); more IPOPT iterations (80 against 47), less time
+SUSPENSION_LIFTED = ("transcription.lift_designs=true", "solver.derivatives=blocks")
+
+
+def suspension_toolkit(
+    overrides: list[str], scheme: str = "radau", degree: int = 3, lifted: bool = False
+) -> dict:
     """The file's simultaneous co-design (both roads sharing the plant, u held over `hold`
-    samples) with the file's IPOPT options, on `scheme`-`degree`."""
+    samples) with the file's IPOPT options, on `scheme`-`degree` (`lifted`: with
+    `SUSPENSION_LIFTED`, not expanded)."""
     t = time.perf_counter()
-    spec, tr = suspension_spec(overrides, scheme, degree)
+    extra = [*SUSPENSION_LIFTED, "solver.expand=false"] if lifted else []
+    spec, tr = suspension_spec([*overrides, *extra], scheme, degree)
     opts = dict(spec.solver_options)
     expand = bool(opts.pop("expand", False))
     solver = Solver(TranscribedNLP(spec.problem, **tr), opts, expand=expand)
@@ -212,6 +222,7 @@ def suspension_toolkit(overrides: list[str], scheme: str = "radau", degree: int 
     build = time.perf_counter() - t
     sol = solver.solve()
     label = f"toolkit {scheme}-{degree}" if scheme != "trapezoidal" else "toolkit trapezoidal"
+    label += " lifted, blocks" if lifted else ""
     out = row(label, sol.nlp.layouts[0].scenario.N, build, sol.time_solve_s, sol.objective,
               sol.status, sol.iterations, J_ref=None)  # fmt: skip
     out["design"] = {k: float(v) for k, v in sol.design.items()}
@@ -423,8 +434,14 @@ def markdown(res: dict) -> str:
             lines += [
                 "",
                 f"Ratio rockit / toolkit (total time, both Radau-3): {sus['ratio']:.1f}x "
-                f"(CPU time {sus['cpu_ratio']:.1f}x); "
-                f"objectives differ by {sus['objective_difference']:.2e} (relative).",
+                f"(CPU time {sus['cpu_ratio']:.1f}x) against the file's settings"
+                + (
+                    f", {sus['ratio_lifted']:.1f}x (CPU {sus['cpu_ratio_lifted']:.1f}x) against "
+                    "the toolkit with its design lifted and block derivatives"
+                    if "ratio_lifted" in sus
+                    else ""
+                )
+                + f"; objectives differ by {sus['objective_difference']:.2e} (relative).",
             ]
     lines += ["", "## Notes", ""] + [f"- {n}" for n in NOTES]
     lines += ["", "Skipped: " + ("; ".join(res.get("skipped", [])) or "none"), ""]
@@ -486,9 +503,14 @@ NOTES = (
     "the example's control scaling (ref 0.01).",
     "Where a peer wins (see the tables): rockit's solve is faster than the toolkit's at every "
     "N with the force held (about 2-3x on the cart-pole, in fewer iterations at N = 1600: 13 "
-    "against 28, the same NLP scaled differently) and on the suspension at N = 1000 (10.6 s "
-    "against 13.2 s); rockit's build is what costs it: 24-62x the toolkit's on the cart-pole, "
-    "3.6x on the suspension (where the toolkit expands its NLP too). dymos's controls "
+    "against 28, the same NLP scaled differently) and on the suspension at N = 1000 (9.7 s "
+    "against 8.9 s with the file's settings, 20.2 s lifted: lifting the design takes 80 "
+    "iterations instead of 49); rockit's build is what costs it: 24-62x the toolkit's on the "
+    "cart-pole, 3.6x on the suspension with the file's settings (the dense design rows' "
+    "colouring), 97x with the design lifted. On the suspension the toolkit is 2.9x (file's "
+    "settings) or 4.8x (lifted, block derivatives) faster than rockit in total: short of 5x. "
+    "The toolkit's cart-pole is not expanded: SX expansion makes its solve 1.5-1.8x faster "
+    "and its build 4-5x slower (N = 100 to 1600), slower in total. dymos's controls "
     "(values at all four nodes of a segment, continuous across segments) are as accurate per "
     "interval as the toolkit's Radau node controls at N = 100 and more accurate at N = 400; "
     "at N = 25 and 50, where fixed costs dominate, the toolkit is less than 20x faster than "
@@ -670,15 +692,21 @@ def cart_pole_section(args) -> dict:
 def suspension_section(overrides: list[str]) -> dict:
     """The suspension co-design by the toolkit (Radau-3, trapezoidal) and by rockit."""
     sus: dict = {"overrides": overrides, "rows": [], "load_average_start": os.getloadavg()}
-    for scheme, degree in (("radau", 3), ("trapezoidal", 1)):
-        sus["rows"].append(timed(suspension_toolkit, overrides, scheme, degree))
+    for scheme, degree, lifted in (
+        ("radau", 3, False),
+        ("radau", 3, True),
+        ("trapezoidal", 1, False),
+    ):
+        sus["rows"].append(timed(suspension_toolkit, overrides, scheme, degree, lifted))
         say(sus["rows"][-1])
     if available("rockit") is None:
         sus["rows"].append(timed(suspension_rockit, overrides))
         say(sus["rows"][-1])
-        mine, peer = sus["rows"][0], sus["rows"][-1]
+        mine, best, peer = sus["rows"][0], sus["rows"][1], sus["rows"][-1]
         sus["ratio"] = peer["total_s"] / mine["total_s"]
         sus["cpu_ratio"] = peer["cpu_s"] / mine["cpu_s"]
+        sus["ratio_lifted"] = peer["total_s"] / best["total_s"]
+        sus["cpu_ratio_lifted"] = peer["cpu_s"] / best["cpu_s"]
         sus["objective_difference"] = abs(peer["objective"] / mine["objective"] - 1)
     sus["load_average_end"] = os.getloadavg()
     return sus
