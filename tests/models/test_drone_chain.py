@@ -226,3 +226,34 @@ def test_a_chain_needs_at_least_one_drone():
         SystemParams(n_drones=0)
     with pytest.raises(ValueError, match="n_drones"):
         SystemParams(n_drones=1.5)
+
+
+def test_an_empty_drum_stops_a_simulation_and_a_start_may_pass_it_by_a_little(monkeypatch):
+    """A tether unwound past L_tot ends a simulation (the validation's fault); the NLP's start
+    from a searched design may pass it by START_UNWOUND_TOLERANCE (the search samples its
+    limit on the NLP's grid: the per-station design of two_drones.yaml passed it by 8 mm
+    between samples and failed its start)."""
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from codesign_ocp.io.loader import load_problem
+    from codesign_ocp.models.drone import shooting, simulation
+
+    loop = SimpleNamespace(n_drones=2, params=SimpleNamespace(station=SimpleNamespace(L_tot=100.0)))
+    x = np.array([50.0, 100.008])
+    assert simulation._fault(loop, x, [0, 1], 79.24) == (
+        "tether 2 unwound past L_tot = 100 m at t = 79.24 s"
+    )
+    assert simulation._fault(loop, x, [0, 1], 79.24, tolerance=1.0) == ""
+    seen = {}
+
+    def fake(loop, d, fl, grid, **kw):
+        seen.update(kw)
+        return SimpleNamespace(completed=True, t=grid, x=np.zeros((grid.size, 1)),
+                               z=np.zeros((grid.size, 0)))  # fmt: skip
+
+    monkeypatch.setattr(shooting, "simulate", fake)
+    two = Path(__file__).resolve().parents[2] / "problems" / "tethered_drone" / "two_drones.yaml"
+    cfg = load_problem(two).problem.drone_config
+    shooting.closed_loop_trajectory(cfg, cfg.initial_design_vector(), 1000.0)
+    assert seen["unwound_tolerance"] == pytest.approx(shooting.START_UNWOUND_TOLERANCE * 100.0)

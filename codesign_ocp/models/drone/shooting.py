@@ -46,6 +46,13 @@ def design_vector(design, names=DESIGN_NAMES, tol: float = 1e-6) -> np.ndarray:
     return np.concatenate([station.project_design(d[j : j + 6], tol) for j in range(0, d.size, 6)])
 
 
+#: how far the NLP's start may unwind a tether past L_tot (a fraction of it): the search
+#: samples its limit lt <= L_tot on the NLP's grid, and between samples, or on the NLP's finer
+#: chain, a searched design passes it by a little (per-station, long flight: 8 mm on the
+#: search's chain, 12 cm on the NLP's); the NLP then enforces the limit at its own points
+START_UNWOUND_TOLERANCE = 0.01
+
+
 def closed_loop_trajectory(
     cfg: DroneProblemConfig,
     design: np.ndarray,
@@ -58,14 +65,17 @@ def closed_loop_trajectory(
     (t, X (nx, nt), Z (nz, nt)); RuntimeError if the simulation stops early. The NLP's own
     DAE by IDAS (its defects and residuals then vanish at the start but for the scheme's
     error); if that fails, the search's model by CVODES, the tethers' unknowns (H, V0 of the
-    NLP's chain, Lg = 0: in the air) taken along."""
+    NLP's chain, Lg = 0: in the air) taken along. A tether may pass L_tot by
+    `START_UNWOUND_TOLERANCE` of it (a start, not a validation)."""
     d = design_vector(design, cfg.design_names())
     fl, loop = flight or cfg.flight, cfg.nlp_loop(sharpness)
-    res = simulate(loop, d, fl, fl.grid(dt), rtol=1e-7, atol=1e-8)
+    opts = dict(rtol=1e-7, atol=1e-8,
+                unwound_tolerance=START_UNWOUND_TOLERANCE * cfg.params.station.L_tot)  # fmt: skip
+    res = simulate(loop, d, fl, fl.grid(dt), **opts)
     if res.completed:
         return res.t, res.x.T, res.z.T
     search = cfg.search_loop(sharpness)
-    res = simulate(search, d, fl, fl.grid(dt), rtol=1e-7, atol=1e-8)
+    res = simulate(search, d, fl, fl.grid(dt), **opts)
     if not res.completed:
         raise RuntimeError(res.message)
     return res.t, res.x.T, air_unknowns(cfg, search, res)

@@ -160,10 +160,13 @@ def simulate(
     chunk: int = 10,
     max_num_steps: int = 50000,
     z0: np.ndarray | None = None,
+    unwound_tolerance: float = 0.0,
 ) -> SimulationResult:
     """Simulate `loop` at `design` (one per station, or one shared) over `flight` from its
     rest state at the first waypoints (or from `x0`, with `z0` the algebraic unknowns of
-    tethers at rest: a DAE, integrated by IDAS); J = (1/T) ∫ L dt."""
+    tethers at rest: a DAE, integrated by IDAS); J = (1/T) ∫ L dt. It stops where a drum is
+    empty: a tether unwound past L_tot (+ `unwound_tolerance`, for a start of the NLP that only
+    has to be near its limits)."""
     dv = loop.design_vector(design)
     for k in range(loop.n_drones):  # round-off projected back, larger faults refused
         dv[6 * k : 6 * k + 6] = station.project_design(dv[6 * k : 6 * k + 6])
@@ -219,7 +222,7 @@ def simulate(
             break
         for j in range(n):
             X[i + 1 + j], Zt[i + 1 + j], Q[i + 1 + j] = xs[j], zs[j], Q[i] + qs[j]
-            message = _fault(loop, xs[j], lt_idx, t_grid[i + 1 + j])
+            message = _fault(loop, xs[j], lt_idx, t_grid[i + 1 + j], unwound_tolerance)
             if message:
                 n = j + 1
                 break
@@ -249,13 +252,15 @@ def simulate(
     )
 
 
-def _fault(loop: ClosedLoop, x: np.ndarray, lt_idx: list[int], t: float) -> str:
+def _fault(
+    loop: ClosedLoop, x: np.ndarray, lt_idx: list[int], t: float, tolerance: float = 0.0
+) -> str:
     """Why the trajectory cannot go on at this point ('' if it can)."""
     if not np.all(np.isfinite(x)):
         return f"a state is not finite at t = {t:.4g} s"
     L_tot = loop.params.station.L_tot
     for k, i in enumerate(lt_idx, start=1):
-        if x[i] > L_tot:
+        if x[i] > L_tot + tolerance:
             which = "tether" if loop.n_drones == 1 else f"tether {k}"
             return f"{which} unwound past L_tot = {L_tot:g} m at t = {t:.4g} s"
     return ""
