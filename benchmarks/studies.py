@@ -17,7 +17,11 @@ file, the NLP, the solve, drafting its run folder) and its load + NLP + solve al
 against a fresh build; the load average beside every number. Also: which `--set` keys of
 short.yaml and actuator_sizing.yaml keep the NLP's structure (docs/studies.md has the table).
 
-    nice -n 10 python benchmarks/studies.py [--points 16] [--repeat 1]
+    nice -n 10 python benchmarks/studies.py [--points 16] [--repeat 5]
+
+`--repeat R`: the serial (set-up reused) and 2-worker sweeps are run R times, alternately; the
+ratio is taken of their medians, its range beside it (a 16-point sweep of short.yaml is 5 s:
+one slow moment of the shared machine moved a single ratio from 1.70 to 1.18).
 
 Writes benchmarks/results/studies.json.
 """
@@ -144,6 +148,7 @@ def run(eng, folder: Path, n: int, reuse: bool) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--points", type=int, default=16)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--out", type=Path, default=RESULTS)
     args = ap.parse_args()
     os.environ.update({"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})
@@ -168,12 +173,25 @@ def main() -> None:
             r["cluster_start_s"] = start_s
             result[f"engine_{w}"] = r
             print(f"engine, {w} workers:", r["wall_s"], f"(start {start_s:.1f} s)", load())
+        walls = {"serial_reused": [result["serial_reused"]["wall_s"]],
+                 "engine_2": [result["engine_2"]["wall_s"]]}  # fmt: skip
+        for _ in range(args.repeat - 1):
+            worker.CACHE = worker.SetupCache()
+            walls["serial_reused"].append(run(local, tmp / "serial_again", n, True)["wall_s"])
+            with Engine.start(workers=2) as eng:
+                walls["engine_2"].append(run(eng, tmp / "engine_again", n, True)["wall_s"])
+            print("repeat:", walls["serial_reused"][-1], walls["engine_2"][-1], load())
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     e1, e2 = result["engine_1"], result["engine_2"]
     sf, sr = result["serial_fresh"], result["serial_reused"]
+    ratios = [a / b for a, b in zip(walls["serial_reused"], walls["engine_2"])]
+    result["repeats"] = {**walls, "ratios": ratios}
     result["summary"] = {
-        "ratio_serial_reused_over_2_workers": sr["wall_s"] / e2["wall_s"],
+        "ratio_serial_reused_over_2_workers": statistics.median(walls["serial_reused"])
+        / statistics.median(walls["engine_2"]),
+        "ratio_range": [min(ratios), max(ratios)],
+        "repeats": args.repeat,
         "ratio_serial_fresh_over_2_workers": sf["wall_s"] / e2["wall_s"],
         "overhead_per_point_s": (e1["wall_s"] - e1["sum_point_s"]) / e1["points"],
         "reused_point_over_solve": sr["mean_point_reused_s"] / sr["mean_solve_reused_s"],
@@ -190,7 +208,9 @@ def main() -> None:
             "reused_point_over_solve": "<= 1.10",
         },
     }
-    result["command"] = f"nice -n 10 python benchmarks/studies.py --points {n}"
+    result["command"] = (
+        f"nice -n 10 python benchmarks/studies.py --points {n} --repeat {args.repeat}"
+    )
     write_json(args.out, result)
     for k, v in result["summary"].items():
         print(f"{k}: {v}")
