@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import time
 from dataclasses import dataclass
 
@@ -272,17 +273,22 @@ class TranscribedNLP:
         mag = np.abs(np.concatenate([d0, np.array(self.derived(d0, p0)).ravel()]))
         mag[: self.nd] = self.d_scale
         self._static_scale = np.where(np.isfinite(mag) & (mag > 1e-12), mag, 1.0)
-        # bounds of the copies (lifted): a derived quantity's enclosure over the design box
-        # for any parameter values (they change without a rebuild); a design's copy is free,
-        # its link is linear, so a step keeps it equal to the design inside the design's bounds
-        lo, hi = np.full(mag.size, -np.inf), np.full(mag.size, np.inf)
+
+    @functools.cached_property
+    def _static_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of the lifted copies of [design; derived]: a derived quantity's enclosure
+        over the design box for any parameter values (they change without a rebuild); a
+        design's copy is free, its link is linear, so a step keeps it equal to the design
+        inside the design's bounds."""
+        n = self._static_scale.size
+        lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
         rows = self.nd + np.asarray(self.derived.sparsity_out(0).row(), int)
         lo[rows], hi[rows] = output_ranges(
             self.derived,
             [_vals(self.designs, "lb"), np.full(self.np_, -np.inf)],
             [_vals(self.designs, "ub"), np.full(self.np_, np.inf)],
         )
-        self._static_bounds = (lo, hi)
+        return lo, hi
 
     # ---- assembly -----------------------------------------------------------------------
     def _assemble(self) -> None:

@@ -440,22 +440,12 @@ def continuation(
         if validated_choice:
             box, w_searched = _box(setup, fixed, float(choice_box)), w0
             alternative = (
-                float(choice_box),
+                f"design within {float(choice_box):g} of each range of the searched design",
                 lambda: solver.solve(guess=w_searched, design_bounds=box, parameters=params),
             )
     else:
         w0, how = _start(setup, start, guess, sim_params)
-    stages.append(
-        {
-            "stage": f"start: {how}",
-            "status": "done",
-            "success": True,
-            "objective": None,
-            "iterations": 0,
-            "time_build_s": 0.0,
-            "time_solve_s": time.perf_counter() - t0,
-        }
-    )
+    stages.append(_done_stage(f"start: {how}", time.perf_counter() - t0))
     if design_search is not None and not fixed_start and design_step <= 0:
         # straight to the full problem from the search's design and trajectory
         final = solver.solve(guess=w0, parameters=params)
@@ -525,14 +515,19 @@ def _refined(setup: CoDesignSetup, final: Solution, params: dict, options: dict 
     )
 
 
-def _validated(hook, sol: Solution, check: dict | None = None) -> dict:
-    """The problem's validation of the solution's design (or `check`, its validation already
-    run), each record beside the NLP's own cost of its case (see `_result`)."""
+def _validation(hook, design: dict) -> dict:
+    """The problem's validation of `design` (a single record gets its time, ``time_s``)."""
     t = time.perf_counter()
-    check = dict(hook(dict(sol.design))) if check is None else check
-    # a single record, or records keyed by case: the one marked `same_as_nlp` is the
-    # NLP's own case, compared with its objective; one marked `nlp_scenario` is compared
-    # with that scenario's cost terms (an NLP of several scenarios)
+    check = dict(hook(dict(design)))
+    if "cost" in check:
+        check["time_s"] = time.perf_counter() - t
+    return check
+
+
+def _beside_nlp(check: dict, sol: Solution) -> dict:
+    """`check` with each record beside the NLP's own cost of its case: the one marked
+    `same_as_nlp` (or a single record) beside the objective, one marked `nlp_scenario` beside
+    that scenario's cost terms (an NLP of several scenarios)."""
     for rec in _records(check).values():
         if rec.get("nlp_scenario") in sol.objective_terms:
             nlp_cost = sum(sol.objective_terms[rec["nlp_scenario"]].values())
@@ -543,9 +538,13 @@ def _validated(hook, sol: Solution, check: dict | None = None) -> dict:
         rec.setdefault("nlp_objective", nlp_cost)
         if isinstance(rec.get("cost"), float) and nlp_cost:
             rec["relative_difference"] = (rec["cost"] - nlp_cost) / abs(nlp_cost)
-    if "cost" in check:
-        check["time_s"] = time.perf_counter() - t
     return check
+
+
+def _done_stage(name: str, seconds: float, status: str = "done", success: bool = True) -> dict:
+    """A stage that is not an NLP solve (a start, a validation), as result files list it."""
+    return {"stage": name, "status": status, "success": success, "objective": None,
+            "iterations": 0, "time_build_s": 0.0, "time_solve_s": seconds}  # fmt: skip
 
 
 def _records(check: dict) -> dict[str, dict]:
@@ -585,55 +584,50 @@ def _result(
     stages: list,
     validate: bool,
     refinement=None,
-    alternative: tuple[float, Any] | None = None,
+    alternative: tuple[str, Any] | None = None,
 ) -> StrategyResult:
     """The strategy's result, with the problem's own check of the design if it has one (e.g.
     re-simulation with a finer model); a refinement's final solution in place of `sol`.
-    `alternative`: (its box, a solve of the NLP near the searched design), reported instead
+    `alternative`: (its name, a solve of the NLP near the searched design), reported instead
     when the final design breaks a validated limit and that solve's design does not."""
     status = sol.status
     if refinement is not None:
         stages += refinement_stages(refinement.rounds[1:])  # round 0 is `sol`, already a stage
         sol, status = refinement.solution, refined_status(refinement)
     hook = problem.extensions.validation
-    check = _validated(hook, sol) if validate and hook is not None else None
+    check = _beside_nlp(_validation(hook, sol.design), sol) if validate and hook else None
     source = optimum = None
     broken = broken_limits(check) if check is not None and alternative is not None else []
     if broken:
-        box, solve_near = alternative
+        name, solve_near = alternative
         near = solve_near()
-        name = f"design within {box:g} of each range of the searched design"
         stages.append(stage_summary(f"{name} (the NLP's optimum breaks a limit)", near))
-        t = time.perf_counter()
-        other = dict(hook(dict(near.design))) if near.success else None
-        held = other is not None and not broken_limits(other)
-        if other is not None:
+        if near.success:
+            t = time.perf_counter()
+            other = _validation(hook, near.design)
+            held = not broken_limits(other)
             stages.append(
-                {
-                    "stage": "validation of that design",
-                    "status": "within limits" if held else "limits broken",
-                    "success": held,
-                    "objective": None,
-                    "iterations": 0,
-                    "time_build_s": 0.0,
-                    "time_solve_s": time.perf_counter() - t,
+                _done_stage(
+                    "validation of that design",
+                    time.perf_counter() - t,
+                    "within limits" if held else "limits broken",
+                    held,
+                )
+            )
+            if held:
+                optimum = {
+                    "design": dict(sol.design),
+                    "objective": sol.objective,
+                    "status": status,
+                    "broken_limits": broken,
+                    "validation": check,
                 }
-            )
-        if held:
-            optimum = {
-                "design": dict(sol.design),
-                "objective": sol.objective,
-                "status": status,
-                "broken_limits": broken,
-                "validation": check,
-            }
-            source = (
-                f"the NLP with the {name} (objective {near.objective:.6g}): the NLP's optimum "
-                f"(objective {sol.objective:.6g}) breaks a limit of the validation model ("
-                + "; ".join(broken)
-                + "), this design holds them all"
-            )
-            sol, status, check = near, near.status, _validated(hook, near, other)
+                source = (
+                    f"the NLP with the {name} (objective {near.objective:.6g}): the NLP's "
+                    f"optimum (objective {sol.objective:.6g}) breaks a limit of the validation "
+                    "model (" + "; ".join(broken) + "), this design holds them all"
+                )
+                sol, status, check = near, near.status, _beside_nlp(other, near)
     return ContinuationResult(
         "continuation",
         sol,
