@@ -73,6 +73,14 @@ def ipopt_as_toolkit(options: dict) -> dict:
 ROCKIT_CASADI = {"expand": True, "detect_simple_bounds": True}
 
 
+def rockit_solver_options(options: dict, print_level: int = 0) -> dict:
+    """`ocp.solver("ipopt", ...)`'s options: the toolkit's IPOPT options (`ipopt_as_toolkit`)
+    under CasADi's ``ipopt.`` prefix, with `ROCKIT_CASADI`."""
+    ipopt = {f"ipopt.{k}": v for k, v in ipopt_as_toolkit(options).items()}
+    ipopt.update({"ipopt.print_level": print_level, "ipopt.sb": "yes"})
+    return {**ipopt, **ROCKIT_CASADI, "print_time": print_level > 0}
+
+
 def toolkit(N: int, scheme: str = "radau", degree: int = 3, held: bool = False) -> dict:
     t = time.perf_counter()
     p = examples.cart_pole(N)
@@ -111,9 +119,7 @@ def rockit_run(N: int) -> dict:
         ocp.subject_to(ocp.at_tf(x) == v1)
     ocp.set_initial(q1, ocp.t / 2)
     ocp.set_initial(q2, math.pi * ocp.t / 2)
-    opts = {f"ipopt.{k}": v for k, v in ipopt_as_toolkit(IPOPT).items()}
-    opts.update({"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False})
-    ocp.solver("ipopt", {**opts, **ROCKIT_CASADI})
+    ocp.solver("ipopt", rockit_solver_options(IPOPT))
     ocp.method(rockit.DirectCollocation(N=N, degree=3, scheme="radau"))
     sol = ocp.solve()
     total = time.perf_counter() - t
@@ -290,10 +296,7 @@ def suspension_rockit(overrides: list[str], degree: int = 3, print_level: int = 
         ocp.subject_to(ocp.at_t0(g) <= 0)
     ocp.add_objective(J)
     opts = {k: v for k, v in spec.solver_options.items() if k != "expand"}
-    ipopt = {f"ipopt.{k}": v for k, v in ipopt_as_toolkit(opts).items()}
-    ipopt.update({"ipopt.print_level": print_level, "ipopt.sb": "yes"})
-    ocp.solver("ipopt", {**ipopt, **ROCKIT_CASADI, "print_time": print_level > 0,
-                         "record_time": True})  # fmt: skip
+    ocp.solver("ipopt", {**rockit_solver_options(opts, print_level), "record_time": True})
     ocp.method(rockit.DirectCollocation(N=N // cfg.hold, M=cfg.hold, degree=degree, scheme="radau"))
     sol = ocp.solve()
     total = time.perf_counter() - t
