@@ -39,7 +39,8 @@ def mapped(N: int, scheme: str, expand: bool) -> dict:
     t = time.perf_counter()
     nlp = TranscribedNLP(examples.cart_pole(N), scheme, 3)
     t_assemble = time.perf_counter() - t
-    solver = Solver(nlp, {"tol": 1e-8}, expand=expand)
+    derivatives = "blocks" if lift else "casadi"
+    solver = Solver(nlp, {"tol": 1e-8, "derivatives": derivatives}, expand=expand)
     t = time.perf_counter()
     solver.function()
     t_setup = time.perf_counter() - t
@@ -109,7 +110,9 @@ def naive(N: int) -> dict:
 
 
 def suspension(N: int, lift: bool, solve: bool, expand: bool = False) -> dict:
-    """The suspension's NLP at 2 x N intervals: build (assembly + IPOPT set-up), solve."""
+    """The suspension's NLP at 2 x N intervals: build (assembly + IPOPT set-up), solve.
+    Lifted, its derivatives are formed block by block (`solver.derivatives: blocks`, which
+    needs the lifting); unlifted, by CasADi."""
     from codesign_ocp.models.suspension_problem import SuspensionConfig, build_problem
 
     t = time.perf_counter()
@@ -117,7 +120,8 @@ def suspension(N: int, lift: bool, solve: bool, expand: bool = False) -> dict:
         build_problem(SuspensionConfig(rate_hz=N)), "trapezoidal", lift_designs=lift
     )
     t_assemble = time.perf_counter() - t
-    solver = Solver(nlp, {"tol": 1e-8}, expand=expand)
+    derivatives = "blocks" if lift else "casadi"
+    solver = Solver(nlp, {"tol": 1e-8, "derivatives": derivatives}, expand=expand)
     t = time.perf_counter()
     solver.function()
     t_setup = time.perf_counter() - t
@@ -126,6 +130,7 @@ def suspension(N: int, lift: bool, solve: bool, expand: bool = False) -> dict:
         "intervals": 2 * N,
         "lifted": lift,
         "expand": expand,
+        "derivatives": derivatives,
         "build_s": t_assemble + t_setup,
         "assemble_s": t_assemble,
         "setup_s": t_setup,
@@ -144,7 +149,10 @@ def suspension(N: int, lift: bool, solve: bool, expand: bool = False) -> dict:
 
 
 def lifting_part(args) -> dict:
-    out: dict = {"problem": "suspension (2 roads, trapezoidal, MX)", "rows": []}
+    out: dict = {
+        "problem": "suspension (2 roads, trapezoidal, MX; lifted: block derivatives)",
+        "rows": [],
+    }
     for N in args.lift_sizes:
         for lift in (True, False):
             if not lift and N > args.unlifted_max:

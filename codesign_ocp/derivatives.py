@@ -190,7 +190,7 @@ class BlockDerivatives:
         keys = np.concatenate(
             [g_cols * m + g_rows] + [c * m + r for r, c, _, _ in terms]
         )  # column-major order: CasADi's
-        union = np.unique(keys)
+        union = _sorted_unique(keys)
         rows, cols = union % m, union // m
         pattern = ca.Sparsity.triplet(m, ncol, rows.tolist(), cols.tolist())
         nnz = union.size
@@ -241,6 +241,16 @@ class BlockDerivatives:
         return {"jac_g": self.jac_g(), "hess_lag": self.hess_lag()}
 
 
+def _sorted_unique(keys: np.ndarray) -> np.ndarray:
+    """np.unique(keys) by one sort: numpy 2.4's hashing np.unique took 1.2 s for the 1.1 M
+    keys of the suspension's Jacobian at 2 x 8000 intervals, a sort 0.03 s."""
+    s = np.sort(keys)
+    first = np.empty(s.size, bool)
+    first[:1] = True
+    np.not_equal(s[1:], s[:-1], out=first[1:])
+    return s[first]
+
+
 def _to_scipy(m: ca.DM) -> sp.csc_matrix:
     sp_ = m.sparsity()
     return sp.csc_matrix(
@@ -276,10 +286,14 @@ def _scatter(
     # every (left column a, right row b) pair: the outer product of their nonzeros
     la, ra = np.diff(L.indptr)[a], np.diff(R.indptr)[b]
     cnt = la * ra
-    idx = np.repeat(np.arange(a.size), cnt)
-    off = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-    li = L.indptr[a][idx] + off // ra[idx]
-    ri = R.indptr[b][idx] + off % ra[idx]
+    if cnt.max(initial=0) <= 1:  # the assembly's selections: at most one pair per nonzero
+        idx = np.flatnonzero(cnt)
+        li, ri = L.indptr[a[idx]], R.indptr[b[idx]]
+    else:
+        idx = np.repeat(np.arange(a.size), cnt)
+        off = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        li = L.indptr[a][idx] + off // ra[idx]
+        ri = R.indptr[b][idx] + off % ra[idx]
     row, col = L.indices[li].astype(np.int64), R.indices[ri].astype(np.int64)
     coef = L.data[li] * R.data[ri]
     keep = row <= col if upper else slice(None)

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import functools
 import time
 from dataclasses import dataclass
 
@@ -25,7 +24,6 @@ import numpy as np
 
 from .derivatives import Site, mapped_call
 from .errors import ProblemError
-from .intervals import output_ranges
 from .naming import IndexTable
 from .problem import Problem, Scenario, Variable
 from .transcription import Transcription, make_transcription
@@ -203,7 +201,7 @@ class TranscribedNLP:
         self.d_scale = _vals(self.designs, "scale")
         self._build_functions()
         total = sum(sc.N for sc in problem.scenarios)
-        self.lift = bool(self.static_used.any()) and (
+        self.lift = bool(self.copied.any()) and (
             lift_designs is True or (lift_designs == "auto" and total >= LIFT_MIN_INTERVALS)
         )
         self._assemble()
@@ -268,27 +266,16 @@ class TranscribedNLP:
         static = ca.vertcat(d, pb.syms("derived"))
         used = set(ca.jacobian(ca.vertcat(*point), static).sparsity().get_col())
         self.static_used = np.array([i in used for i in range(static.numel())], bool)
-        d0 = np.array([v.init for v in self.designs], float)
-        p0 = np.array([v.init for v in self.params], float)
-        mag = np.abs(np.concatenate([d0, np.array(self.derived(d0, p0)).ravel()]))
-        mag[: self.nd] = self.d_scale
-        self._static_scale = np.where(np.isfinite(mag) & (mag > 1e-12), mag, 1.0)
-
-    @functools.cached_property
-    def _static_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Bounds of the lifted copies of [design; derived]: a derived quantity's enclosure
-        over the design box for any parameter values (they change without a rebuild); a
-        design's copy is free, its link is linear, so a step keeps it equal to the design
-        inside the design's bounds."""
-        n = self._static_scale.size
-        lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
-        rows = self.nd + np.asarray(self.derived.sparsity_out(0).row(), int)
-        lo[rows], hi[rows] = output_ranges(
-            self.derived,
-            [_vals(self.designs, "lb"), np.full(self.np_, -np.inf)],
-            [_vals(self.designs, "ub"), np.full(self.np_, np.inf)],
+        # the design variables a lifted NLP copies: those the point Functions read, directly
+        # or through a derived quantity
+        der = np.nonzero(self.static_used[self.nd :])[0].tolist()
+        via = (
+            set(ca.jacobian(self.derived(d, pb.syms("parameter"))[der], d).sparsity().get_col())
+            if der
+            else set()
         )
-        return lo, hi
+        self.copied = np.array([self.static_used[i] or i in via for i in range(self.nd)], bool)
+        self._model_names = names
 
     # ---- assembly -----------------------------------------------------------------------
     def _assemble(self) -> None:
@@ -472,6 +459,7 @@ class TranscribedNLP:
             Zp = Zs * ca.repmat(ca.DM(self.z_scale), 1, pts.n)
 
         static_at, s_sl = self._design_copies(sc, V, G, D, Pf, Ps, grid)
+        interval, g_alg = self._reading_copies(self.interval), self._reading_copies(self.g_alg)
 
         def controls_at(which: list[tuple[int, float]] | str) -> ca.MX:
             """Control values (nu x n) at interval points [(k, tau)], 'grid' or 'points'."""
@@ -498,7 +486,7 @@ class TranscribedNLP:
         Z_eval = Zp[:, pts.eval_cols.ravel().tolist()] if nz else ca.MX(0, n_int)
         defect, quad = mapped_call(
             self.sites,
-            self.interval,
+            interval,
             N,
             Xp[:, :N],
             Xp[:, 1:],
@@ -531,7 +519,7 @@ class TranscribedNLP:
             t_cols = sc.t0 + (T - sc.t0) * ca.DM(cum[pts.interval] + frac[pts.interval] * pts.tau).T
             (res,) = mapped_call(
                 self.sites,
-                self.g_alg,
+                g_alg,
                 pts.n,
                 X_all,
                 Zp,
@@ -557,7 +545,14 @@ class TranscribedNLP:
         # path constraints at the grid points (and interior points if asked)
         path = [c for c in pb.constraints if c.kind == "path" and c.applies(sc.name)]
         if path:
-            fp = ca.Function("path", self._model_args, [ca.vertcat(*[c.expr for c in path])])
+            fp = ca.Function(
+                "path",
+                self._model_args,
+                [ca.vertcat(*[c.expr for c in path])],
+                self._model_names,
+                ["value"],
+            )
+            fp = self._reading_copies(fp)
             t_nodes = sc.t0 + (T - sc.t0) * ca.DM(cum).T
             (val,) = mapped_call(
                 self.sites,
@@ -662,33 +657,30 @@ class TranscribedNLP:
 
     def _design_copies(self, sc, V, G, D, Pf, Ps, grid):
         """Without lifting: every point Function sees the design D and parameters Ps as they
-        are. Lifted: the entries of [design; derived] that the point Functions use are copied,
-        one copy per block of `lift_block` intervals, each tied to the design by S_j = s(D);
-        an interval's Functions and those of its points (a grid point belongs to the interval
-        it starts, tf to the last) read its block's copy. The links' second derivatives stay
-        in the small design block, so the Lagrangian Hessian has no dense design rows (their
-        colouring made CasADi's set-up superlinear in N). Returns static_at(intervals) ->
-        (d, p) arguments, one column per interval given."""
+        are. Lifted: the design variables the point Functions read (`copied`) are copied, one
+        copy per block of `lift_block` intervals, each tied to the design by the linear link
+        D_j = D; an interval's Functions and those of its points (a grid point belongs to the
+        interval it starts, tf to the last) read its block's copy and compute their derived
+        quantities from it (`_reading_copies`). The Lagrangian Hessian then has no dense design
+        rows (their colouring made CasADi's set-up superlinear in N), and IPOPT's iterates are
+        those of the unlifted NLP: a step satisfies linear links exactly, and a free copy stays
+        equal to the design. Returns static_at(intervals) -> (d, p) arguments, one column per
+        interval given."""
         N = sc.N
         start = len(V.table)
         if not self.lift:
             return (lambda intervals: (D, Ps)), slice(start, start)
-        nd, M = self.nd, self.lift_block
+        M = self.lift_block
         nb = -(-N // M)
-        n_der = Ps.numel() - self.np_
-        s_full = ca.vertcat(D, Ps[self.np_ :]) if n_der else D
-        used = np.nonzero(self.static_used)[0]
-        names = [v.name for v in self.designs] + [v.name for v in self.problem.of_kind("derived")]
-        comp = [names[i] for i in used]
-        scale = self._static_scale[used]
-        m = used.size
+        used = np.nonzero(self.copied)[0]
+        m, scale = used.size, self.d_scale[used]
+        comp = [self.designs[i].name for i in used]
         t_blocks = grid[np.arange(nb) * M]
         C = ca.MX.sym(f"S_{sc.name}", m, nb)
-        lo, hi = (np.tile(b[used], nb) for b in self._static_bounds)
         s_sl = V.add(
             C,
-            lo,
-            hi,
+            np.full(m * nb, -np.inf),
+            np.full(m * nb, np.inf),
             np.tile(scale, nb),
             "design_copies",
             np.tile(comp, nb),
@@ -696,9 +688,8 @@ class TranscribedNLP:
             np.repeat(t_blocks, m),
         )
         sc_dm = ca.DM(scale)
-        Cp = C * ca.repmat(sc_dm, 1, nb)
         G.add(
-            ca.vec((Cp - ca.repmat(s_full[used.tolist()], 1, nb)) / ca.repmat(sc_dm, 1, nb)),
+            ca.vec(C - ca.repmat(D[used.tolist()] / sc_dm, 1, nb)),
             0.0,
             0.0,
             np.tile(scale, nb),
@@ -708,30 +699,36 @@ class TranscribedNLP:
             np.repeat(t_blocks, m),
             scaled=True,
         )
-        # every entry of [design; derived] per block: the copy where used, else the global
-        # value (an argument with no copied entry stays one column: map broadcasts it)
+        # the copy where a design is read, else the design itself (read by no point Function)
+        Cp = C * ca.repmat(sc_dm, 1, nb)
         row_of = {int(i): j for j, i in enumerate(used)}
-        S_all = ca.vertcat(
-            *[
-                Cp[row_of[i], :] if i in row_of else ca.repmat(s_full[i], 1, nb)
-                for i in range(s_full.numel())
-            ]
+        D_all = ca.vertcat(
+            *[Cp[row_of[i], :] if i in row_of else ca.repmat(D[i], 1, nb) for i in range(self.nd)]
         )
-        d_copied, p_copied = self.static_used[:nd].any(), self.static_used[nd:].any()
-        P_all = ca.vertcat(ca.repmat(Pf, 1, nb), S_all[nd:, :]) if p_copied else Ps
-        D_all = S_all[:nd, :] if d_copied else D
 
         def static_at(intervals) -> tuple[ca.MX, ca.MX]:
             blocks = np.minimum(np.asarray(intervals, int), N - 1) // M
             if blocks.size == nb and np.array_equal(blocks, np.arange(nb)):
-                return D_all, P_all
-            cols = blocks.tolist()
-            return (
-                D_all[:, cols] if d_copied else D,
-                P_all[:, cols] if p_copied else Ps,
-            )
+                return D_all, Pf
+            return D_all[:, blocks.tolist()], Pf
 
         return static_at, s_sl
+
+    def _reading_copies(self, F: ca.Function) -> ca.Function:
+        """Point Function F as a lifted NLP calls it: its argument p = [fixed parameters;
+        derived quantities] replaced by the fixed parameters alone, the derived quantities
+        computed inside from F's design argument (a block's copy). The block inputs so stay
+        linear in the NLP variables (`derivatives`), the derived quantities' second
+        derivatives in the blocks. Unlifted: F."""
+        if not self.lift:
+            return F
+        ins = F.sx_in()
+        i_d, i_p = F.index_in("d"), F.index_in("p")
+        pf = ca.SX.sym("p", self.np_)
+        args = list(ins)
+        args[i_p] = ca.vertcat(pf, self.derived(ins[i_d], pf))
+        ins[i_p] = pf
+        return ca.Function(F.name(), ins, F.call(args), F.name_in(), F.name_out())
 
     def control_kind(self, cv: Variable) -> str:
         """The parameterization of control `cv` in this transcription (its own, else: constant
@@ -906,8 +903,8 @@ class TranscribedNLP:
             if "Z" in v:
                 w[lay.Z] = np.asarray(v["Z"]).ravel(order="F")
             if lay.S.stop > lay.S.start:
-                n = (lay.S.stop - lay.S.start) // int(self.static_used.sum())
-                w[lay.S] = np.tile(self.static_values(design, lay)[self.static_used], n)
+                n = (lay.S.stop - lay.S.start) // int(self.copied.sum())
+                w[lay.S] = np.tile(np.asarray(design, float)[self.copied], n)
         return w / self.w_scale
 
     def static_values(self, design: np.ndarray, lay: ScenarioLayout) -> np.ndarray:

@@ -146,8 +146,9 @@ _UNREAD = {"extensions"}
 #: Scenario fields the NLP takes as numbers at solve time (`TranscribedNLP.parameter_vector`,
 #: `initial_guess`): only their names are structure (so are variables' `init`)
 _SOLVE_TIME = {"data", "parameters", "guess"}
-#: Variable fields of the values key (a parameter's scale follows its value; no NLP reads it)
-_VALUES = {False: {"init"}, True: {"init", "scale"}}
+#: Variable fields the NLP takes as numbers at solve time (a parameter's scale follows its
+#: value; no NLP reads it)
+_SOLVE_TIME_FIELDS = {False: {"init"}, True: {"init", "scale"}}
 
 
 class _Unhashable(Exception):
@@ -180,13 +181,11 @@ def _fields(obj: Any, exprs: list, skip: set[str]) -> list:
     ]
 
 
-def problem_key(problem: Problem) -> tuple[str, str] | None:
-    """(structure, values): hashes of everything the NLP's assembly reads from `problem` but the
-    initial values (of designs, parameters and the rest), data sources and guesses
-    (structure), and of the initial values (values: only a lifted NLP reads them, scaling its
-    design copies by the derived quantities there). Every attribute is hashed unless
-    known to be unread, so an attribute added later is structure by default; None when one
-    is not plain data (a model's own object): such a problem is assembled every time."""
+def problem_key(problem: Problem) -> str | None:
+    """A hash of everything the NLP's assembly reads from `problem` but the initial values (of
+    designs, parameters and the rest), data sources and guesses. Every attribute is hashed
+    unless known to be unread, so an attribute added later is structure by default; None when
+    one is not plain data (a model's own object): such a problem is assembled every time."""
     exprs: list = []
     try:
         parts: list = []
@@ -195,7 +194,7 @@ def problem_key(problem: Problem) -> tuple[str, str] | None:
                 continue
             if name == "variables":
                 value = [
-                    _fields(v, exprs, skip=_VALUES[v.kind == "parameter"]) for v in value.values()
+                    _fields(v, exprs, skip=_SOLVE_TIME_FIELDS[v.kind == "parameter"]) for v in value.values()
                 ]
             elif name == "scenarios":
                 value = [
@@ -206,17 +205,13 @@ def problem_key(problem: Problem) -> tuple[str, str] | None:
                     for sc in value
                 ]
             parts.append((name, _plain(value, exprs)))
-        values = [(v.name, v.init, v.scale) for v in problem.variables.values()]
-        values += [sorted(sc.parameters.items()) for sc in problem.scenarios]
-        values = _plain(values, exprs)
     except _Unhashable:
         return None
     if exprs:
         flat = [ca.vec(e) for e in exprs]
         graph = ca.Function("problem", ca.symvar(ca.vertcat(*flat)), flat)
         parts.append(graph.serialize())
-    digest = lambda x: hashlib.sha256(repr(x).encode()).hexdigest()  # noqa: E731
-    return digest(parts), digest(values)
+    return hashlib.sha256(repr(parts).encode()).hexdigest()
 
 
 def transcribe(problem: Problem, transcription: Mapping[str, Any]) -> TranscribedNLP:
@@ -230,17 +225,15 @@ def transcribe(problem: Problem, transcription: Mapping[str, Any]) -> Transcribe
         return TranscribedNLP(problem, **transcription)
 
     t = time.perf_counter()
-    # a lifted NLP scales its design copies by the initial values: kept under them as well
-    plain = ("transcribed", key[0], options_key(transcription))
-    for k in (plain, (*plain, key[1])):
-        entry = cache.get(k)
-        if entry is not None:
-            problem.validate()  # what TranscribedNLP checks first: a reused NLP checks it too
-            nlp = entry.rebound(problem)  # a copy: the kept entry is never handed out
-            nlp.time_build_s = time.perf_counter() - t
-            return nlp
+    k = ("transcribed", key, options_key(transcription))
+    entry = cache.get(k)
+    if entry is not None:
+        problem.validate()  # what TranscribedNLP checks first: a reused NLP checks it too
+        nlp = entry.rebound(problem)  # a copy: the kept entry is never handed out
+        nlp.time_build_s = time.perf_counter() - t
+        return nlp
     entry = TranscribedNLP(problem, **transcription)
     structure_key(entry)  # computed once, kept by every rebound copy
-    cache.put((*plain, key[1]) if entry.lift else plain, entry, time.perf_counter() - t)
+    cache.put(k, entry, time.perf_counter() - t)
     cache.stats.assembled += 1
     return entry.rebound(problem)

@@ -40,26 +40,26 @@ def test_lifted_suspension_has_the_same_optimum(block):
     nlp = TranscribedNLP(small_suspension(), "trapezoidal", lift_designs=True, lift_block=block)
     sol = Solver(nlp).solve()
     assert_same_suspension_optimum(ref, sol)
-    # only the derived quantities the dynamics and path constraints use are copied
-    derived = [v.name for v in nlp.problem.of_kind("derived")]
+    # only the designs the dynamics and path constraints read (through ks, cs and the limits)
+    # are copied: not the stroke Ds, which only the plant constraints read
     rows = nlp.variables.block_indices("design_copies.ramp")
     copied = {nlp.variables.entry(int(i))["component"] for i in rows}
-    assert copied <= set(derived) and copied
-    assert sol.max_violation_by_group()["design_links.ramp"] < 1e-6  # cs ~ 6000 N s/m
+    assert copied == {"d", "D", "p", "Na", "D0", "Dp"}
+    assert sol.max_violation_by_group()["design_links.ramp"] < 1e-12  # linear links
 
 
 def test_lifting_removes_the_dense_design_rows():
-    """The Hessian's densest row: every interval of both roads without lifting, one block's
-    variables with it."""
+    """The Hessian's densest row: every interval of both roads without lifting; with it, a
+    held input's (5 intervals: their states and design copies), whatever the grid."""
 
-    def densest_row(lift):
-        nlp = TranscribedNLP(small_suspension(200), "trapezoidal", lift_designs=lift)
+    def densest_row(lift, rate_hz=200):
+        nlp = TranscribedNLP(small_suspension(rate_hz), "trapezoidal", lift_designs=lift)
         sp = Solver(nlp).function().get_function("nlp_hess_l").sparsity_out(0)
         full = sp + sp.T
         return int(np.diff(np.asarray(full.colind())).max())
 
     assert densest_row(False) > 500  # most of the 2 x 101 x 4 grid states
-    assert densest_row(True) < 30
+    assert densest_row(True) == densest_row(True, 400) < 50
 
 
 def test_auto_lifts_from_eight_thousand_intervals():
@@ -78,11 +78,13 @@ def test_lifted_codesign_of_the_closed_form():
 
 
 @pytest.mark.parametrize("block", [1, 4])
-def test_lifted_short_yaml_has_the_unlifted_optimum(block):
-    """short.yaml (1 s at 200 Hz, u held over 2 intervals): free copies of the damper
-    pressure limit 1/a4 > 0, which the path constraint divides by, crossed zero and IPOPT
-    ended Infeasible_Problem_Detected (J 112.4, 1235 iterations); bounded by the limit's
-    enclosure over the design box [0.056, 25.4] they converge as the unlifted NLP does."""
+def test_lifted_short_yaml_converges_as_the_unlifted_nlp(block):
+    """short.yaml (1 s at 200 Hz, u held over 2 intervals). The links to free copies of the
+    design are linear, so IPOPT's steps keep every copy equal to the design: the same
+    optimum in no more iterations than the unlifted NLP (measured: 36 and 41 against 49).
+    Copies of the derived quantities, tied by nonlinear links, took 54, and free ones let
+    the damper pressure limit 1/a4, which a path constraint divides by, cross zero
+    (Infeasible_Problem_Detected)."""
     spec = load_problem(SHORT, ["solver.expand=false"])
     options = {**spec.solver_options, "max_iter": 300, "print_level": 0, "print_time": False}
     ref = Solver(TranscribedNLP(spec.problem, "trapezoidal", lift_designs=False), options).solve()
@@ -90,10 +92,9 @@ def test_lifted_short_yaml_has_the_unlifted_optimum(block):
     nlp = TranscribedNLP(problem, "trapezoidal", lift_designs=True, lift_block=block)
     sol = Solver(nlp, options).solve()
     assert_same_suspension_optimum(ref, sol)
+    assert sol.iterations <= ref.iterations
     assert sol.max_violation < 1e-6
-    # the copies of a derived quantity are bounded by its enclosure, those of designs free
+    assert sol.max_violation_by_group()["design_links.rough"] < 1e-12
     rows = nlp.variables.block_indices("design_copies.ramp")
-    comp = np.array([nlp.variables.entry(int(i))["component"] for i in rows])
-    lb = nlp.lbw[rows] * nlp.w_scale[rows]
-    assert np.all(lb[comp == "damper_pressure"] > 0.05)
-    assert np.all(np.isfinite(lb))
+    assert rows.size == 6 * -(-nlp.layouts[0].N // block)
+    assert np.all(np.isinf(nlp.lbw[rows])) and np.all(np.isinf(nlp.ubw[rows]))

@@ -163,16 +163,23 @@ def test_a_problem_holding_a_model_object_is_assembled_each_time() -> None:
     assert len(cache) == 0
 
 
-def test_a_lifted_nlp_with_other_values_is_assembled_again() -> None:
-    """Lifted design copies are scaled by the derived quantities at the initial values: a
-    lifted NLP is kept only for the same values."""
+def test_a_lifted_nlp_is_reused_for_other_initial_values() -> None:
+    """Lifted design copies are scaled by the designs' scales, not by initial values: a
+    lifted NLP is reused for another start, and packs that start into its copies."""
     lift = ["transcription.lift_designs=true"]
     cache = setup_cache.SetupCache()
     a, _ = _transcribed(cache, SHORT, lift)
     assert a.lift
     b, spec = _transcribed(cache, SHORT, [*lift, "model.options.plant_init.d=0.02"])
+    assert cache.stats.hits == 1 and b.problem is not a.problem
     fresh = TranscribedNLP(spec.problem, **spec.transcription)
-    np.testing.assert_array_equal(b._static_scale, fresh._static_scale)
-    assert not np.array_equal(a._static_scale, b._static_scale)
-    c, _ = _transcribed(cache, SHORT, lift)
-    assert cache.stats.hits == 1 and c.problem is not a.problem
+    w0 = b.initial_guess()
+    np.testing.assert_array_equal(w0, fresh.initial_guess())
+    d_copies = [
+        i
+        for i in b.variables.block_indices("design_copies.rough")
+        if b.variables.entry(int(i))["component"] == "d"
+    ]
+    assert len(d_copies) == b.layouts[1].N  # one per interval
+    np.testing.assert_allclose(w0[d_copies] * b.w_scale[d_copies], 0.02, rtol=1e-15)
+
