@@ -39,8 +39,7 @@ def mapped(N: int, scheme: str, expand: bool) -> dict:
     t = time.perf_counter()
     nlp = TranscribedNLP(examples.cart_pole(N), scheme, 3)
     t_assemble = time.perf_counter() - t
-    derivatives = "blocks" if lift else "casadi"
-    solver = Solver(nlp, {"tol": 1e-8, "derivatives": derivatives}, expand=expand)
+    solver = Solver(nlp, {"tol": 1e-8}, expand=expand)
     t = time.perf_counter()
     solver.function()
     t_setup = time.perf_counter() - t

@@ -194,7 +194,8 @@ def problem_key(problem: Problem) -> str | None:
                 continue
             if name == "variables":
                 value = [
-                    _fields(v, exprs, skip=_SOLVE_TIME_FIELDS[v.kind == "parameter"]) for v in value.values()
+                    _fields(v, exprs, skip=_SOLVE_TIME_FIELDS[v.kind == "parameter"])
+                    for v in value.values()
                 ]
             elif name == "scenarios":
                 value = [

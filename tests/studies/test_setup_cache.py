@@ -182,4 +182,3 @@ def test_a_lifted_nlp_is_reused_for_other_initial_values() -> None:
     ]
     assert len(d_copies) == b.layouts[1].N  # one per interval
     np.testing.assert_allclose(w0[d_copies] * b.w_scale[d_copies], 0.02, rtol=1e-15)
-
