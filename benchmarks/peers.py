@@ -207,8 +207,8 @@ def suspension_spec(overrides: list[str], scheme: str, degree: int):
 
 
 #: the toolkit's own options that pay on the suspension's Radau-3 NLP at the full horizon: the
-#: design lifted (no dense design rows in the Hessian: set-up 22 s -> 2 s) and the derivatives
-#: formed block by block (docs/architecture.md); more IPOPT iterations (80 against 47), less time
+#: design lifted (no dense design rows in the Hessian: build 25 s -> 0.9 s) and the derivatives
+#: formed block by block (docs/architecture.md); the same IPOPT iterations (48 against 49)
 SUSPENSION_LIFTED = ("transcription.lift_designs=true", "solver.derivatives=blocks")
 
 
@@ -506,12 +506,15 @@ NOTES = (
     "the example's control scaling (ref 0.01).",
     "Where a peer wins (see the tables): rockit's solve is faster than the toolkit's at every "
     "N with the force held (about 2-3x on the cart-pole, in fewer iterations at N = 1600: 13 "
-    "against 28, the same NLP scaled differently) and on the suspension at N = 1000 (9.7 s "
-    "against 8.9 s with the file's settings, 20.2 s lifted: lifting the design takes 80 "
-    "iterations instead of 49); rockit's build is what costs it: 24-62x the toolkit's on the "
-    "cart-pole, 3.6x on the suspension with the file's settings (the dense design rows' "
-    "colouring), 97x with the design lifted. On the suspension the toolkit is 2.9x (file's "
-    "settings) or 4.8x (lifted, block derivatives) faster than rockit in total: short of 5x. "
+    "against 28, the same NLP scaled differently) and, lifted, on the suspension at N = 1000 "
+    "(10.6 s against 11.9 s in 48 iterations each, the lifted NLP's iterations 30 % dearer "
+    "than the file's expanded ones, 9.3 s in 49); rockit's build is what costs it: 24-62x the "
+    "toolkit's on the cart-pole, 3.8x on the suspension with the file's settings (the dense "
+    "design rows' colouring), 102x with the design lifted. On the suspension the toolkit is "
+    "3.1x (file's settings) or 8.2x (lifted, block derivatives) faster than rockit in total. "
+    "(The first lifting copied the derived quantities, tied to the design by nonlinear links: "
+    "80 iterations instead of 49, 4.8x; copies of the design itself, tied by linear links, "
+    "keep the unlifted NLP's iterations.) "
     "The toolkit's cart-pole is not expanded: SX expansion makes its solve 1.5-1.8x faster "
     "and its build 4-5x slower (N = 100 to 1600), slower in total. dymos's controls "
     "(values at all four nodes of a segment, continuous across segments) are as accurate per "
