@@ -148,10 +148,13 @@ def derived(xp: Num, c: SuspensionConstants = DEFAULT_CONSTANTS) -> dict[str, Nu
     }  # fmt: skip
 
 
-def plant_constraints(xp: Num, c: SuspensionConstants = DEFAULT_CONSTANTS) -> dict[str, Num]:
-    """The nine plant constraints g1..g9 (feasible when ≤ 0), keyed by PLANT_CONSTRAINT_NAMES."""
+def plant_constraints(
+    xp: Num, c: SuspensionConstants = DEFAULT_CONSTANTS, q: dict[str, Num] | None = None
+) -> dict[str, Num]:
+    """The nine plant constraints g1..g9 (feasible when ≤ 0), keyed by PLANT_CONSTRAINT_NAMES
+    (`q`: `derived(xp, c)` if the caller has it)."""
     d, D, p, Na, D0, Dp, Ds = _unpack(xp)
-    q = derived(xp, c)
+    q = q or derived(xp, c)
     L0, Ls = q["L0"], q["Ls"]
     values = (
         4 - q["C"],
@@ -167,14 +170,17 @@ def plant_constraints(xp: Num, c: SuspensionConstants = DEFAULT_CONSTANTS) -> di
     return dict(zip(PLANT_CONSTRAINT_NAMES, values, strict=True))
 
 
-def state_constraint_bounds(xp: Num, c: SuspensionConstants = DEFAULT_CONSTANTS) -> dict[str, Num]:
-    """Upper bounds on ξ3 and limits on |ξ4 − ξ2| for the plant ``xp`` (impose each separately).
+def state_constraint_bounds(
+    xp: Num, c: SuspensionConstants = DEFAULT_CONSTANTS, q: dict[str, Num] | None = None
+) -> dict[str, Num]:
+    """Upper bounds on ξ3 and limits on |ξ4 − ξ2| for the plant ``xp`` (impose each separately;
+    `q`: `derived(xp, c)` if the caller has it).
 
     ``rattle_space`` applies to the ramp only; ``spring_linearity``, ``fatigue`` and ``zimmerli``
     to the rough road only; the three damper limits (``damper_pressure`` 1/a4,
     ``damper_velocity`` vmax, ``valve_lift`` 1/a8) to both roads, as |ξ4 − ξ2| ≤ limit.
     """
-    q = derived(xp, c)
+    q = q or derived(xp, c)
     L0, Ls, dg = q["L0"], q["Ls"], q["delta_g"]
     return {
         "rattle_space": L0 - Ls - c.LB - dg,

@@ -96,11 +96,11 @@ def build_problem(cfg: SuspensionConfig | None = None, name: str = "suspension")
     ks, cs = p.derived("ks", d["ks"], unit="N/m"), p.derived("cs", d["cs"], unit="N s/m")
     p.set_dynamics(dict(zip(STATE_NAMES, ca.vertsplit(q.dynamics(xi, u, z0dot, ks, cs, c)))))
     p.lagrange("ride", q.integrand(xi, u, z0dot, ks, cs, c))
-    for gname, g in q.plant_constraints(xp, c).items():
+    for gname, g in q.plant_constraints(xp, c, d).items():
         p.design_constraint(gname, g, ub=0.0, scale=1.0)
     bounds = {
         n: p.derived(n, b, unit=LIMIT_UNITS[n])
-        for n, b in q.state_constraint_bounds(xp, c).items()
+        for n, b in q.state_constraint_bounds(xp, c, d).items()
         if not isinstance(b, float)
     }
     bounds["damper_velocity"] = c.vmax
