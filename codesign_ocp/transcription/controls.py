@@ -16,6 +16,7 @@ interval starting there (of the last interval at tf) extrapolated to it.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -53,6 +54,25 @@ def lagrange_derivative_weights(nodes: np.ndarray, tau: float) -> np.ndarray:
     return out
 
 
+@functools.lru_cache(maxsize=1024)
+def _node_weights(nodes: tuple[float, ...], tau: float) -> tuple[tuple[int, float], ...]:
+    """(node, weight) pairs of the value at tau in one interval: the node itself when tau is
+    one, else the interpolating polynomial's nonzero weights (the transcription asks for the
+    same few tau in every interval: computed once each)."""
+    for m, node in enumerate(nodes):
+        if abs(node - tau) <= 1e-12:
+            return ((m, 1.0),)
+    w = lagrange_weights(np.asarray(nodes), tau)
+    return tuple((m, float(c)) for m, c in enumerate(w) if abs(c) > 1e-15)
+
+
+@functools.lru_cache(maxsize=64)
+def _node_rates(nodes: tuple[float, ...]) -> tuple[tuple[float, ...], ...]:
+    """Per node, the derivative weights of the interpolating polynomial there."""
+    arr = np.asarray(nodes)
+    return tuple(tuple(float(c) for c in lagrange_derivative_weights(arr, t)) for t in nodes)
+
+
 @dataclass(frozen=True)
 class ControlGrid:
     """Where one control's NLP values sit on a scenario's grid of N intervals."""
@@ -62,12 +82,12 @@ class ControlGrid:
     hold: int = 1
     nodes: tuple[float, ...] = ()  # relative times inside an interval (linear, node)
 
-    @property
+    @functools.cached_property
     def shared(self) -> bool:
         """Node values at both interval ends are shared with the neighbouring intervals."""
         return len(self.nodes) > 1 and self.nodes[0] == 0.0 and self.nodes[-1] == 1.0
 
-    @property
+    @functools.cached_property
     def per_interval(self) -> int:
         """Values per interval (the shared end node counted once)."""
         return len(self.nodes) - 1 if self.shared else len(self.nodes)
@@ -98,12 +118,8 @@ class ControlGrid:
         """The value inside interval k at relative time tau, as (index, weight) pairs."""
         if self.kind == "constant":
             return ((k // self.hold, 1.0),)
-        nodes = np.asarray(self.nodes)
-        hit = np.nonzero(np.isclose(nodes, tau, rtol=0, atol=1e-12))[0]
-        if hit.size:
-            return ((self.value_index(k, int(hit[0])), 1.0),)
-        w = lagrange_weights(nodes, tau)
-        return tuple((self.value_index(k, m), float(c)) for m, c in enumerate(w) if abs(c) > 1e-15)
+        first = self.value_index(k, 0)
+        return tuple((first + m, c) for m, c in _node_weights(self.nodes, float(tau)))
 
     def at_grid(self, g: int) -> Weights:
         """The value at grid point g (see the module docstring for which side)."""
@@ -115,14 +131,8 @@ class ControlGrid:
 
     def rate(self, k: int) -> list[Weights]:
         """du/dtau (per unit relative time) at each node of interval k, as weights."""
-        nodes = np.asarray(self.nodes)
-        return [
-            tuple(
-                (self.value_index(k, j), float(c))
-                for j, c in enumerate(lagrange_derivative_weights(nodes, tau))
-            )
-            for tau in nodes
-        ]
+        first = self.value_index(k, 0)
+        return [tuple((first + j, c) for j, c in enumerate(w)) for w in _node_rates(self.nodes)]
 
 
 def weights_matrix(weights: list[Weights], size: int):

@@ -64,6 +64,7 @@ def point_layout(
     """The distinct columns of a scenario's needed points (see the module docstring)."""
     taus, itaus = np.asarray(tr.data_taus, float), np.asarray(tr.interior_taus, float)
     nt, nc = len(taus), len(itaus)
+    itau_list = itaus.tolist()
     n_eval = nt * N
     keys: dict[tuple, int] = {}
     interval, tau_of, state_index, data_index, weights = [], [], [], [], []
@@ -78,7 +79,7 @@ def point_layout(
             if tk[0] == "g":
                 state_index.append(tk[1])
             else:
-                j = int(np.nonzero(np.isclose(itaus, tau, rtol=0, atol=1e-12))[0][0])
+                j = next(i for i, t in enumerate(itau_list) if abs(t - tau) <= 1e-12)
                 state_index.append(N + 1 + k * nc + j)
             data_index.append(data_col)
             weights.append(w)
