@@ -135,7 +135,7 @@ DEFAULT_IPOPT = {
 #: the toolkit's own solver options (not nlpsol's): how the NLP's derivatives are formed
 #: (`Solver`), dropped where an nlpsol is built without them
 OWN_OPTIONS = ("derivatives",)
-DERIVATIVES = ("casadi", "blocks", "compiled")
+DERIVATIVES = ("auto", "casadi", "blocks", "compiled")
 
 
 def _prefixed(options: Mapping[str, Any] | None) -> dict:
@@ -260,8 +260,9 @@ class Solver:
     (derivatives of the whole graph) and faster to evaluate. benchmarks/transcription.py has both.
     The option ``derivatives`` (without expand) chooses how the constraint Jacobian and the
     Lagrangian Hessian are formed: ``casadi`` (CasADi's AD of the MX graph), ``blocks`` (each
-    mapped Function differentiated once in SX, `derivatives.BlockDerivatives`) or ``compiled``
-    (the same, its block Functions compiled by gcc and kept in `compiled.cache_directory`).
+    mapped Function differentiated once in SX, `derivatives.BlockDerivatives`), ``compiled``
+    (the same, its block Functions compiled by gcc and kept in `compiled.cache_directory`) or
+    ``auto`` (the default: ``blocks`` where the NLP has their structure, else ``casadi``).
     """
 
     def __init__(
@@ -271,7 +272,7 @@ class Solver:
         options = dict(options or {})
         check_linear_solver(options)
         warm = options.pop("warm_start", None) or {}
-        self.derivatives = str(options.pop("derivatives", "casadi"))
+        self.derivatives = str(options.pop("derivatives", "auto"))
         if self.derivatives not in DERIVATIVES:
             raise ProblemError(
                 f"solver.derivatives: one of {', '.join(DERIVATIVES)} is needed, "
@@ -343,6 +344,10 @@ class Solver:
             )
             extra = bd.options()
         except Unsupported as e:
+            if self.derivatives == "auto":  # CasADi's own, and why
+                self.derivatives_how = f"casadi (auto: {e})"
+                self._derivative_extra = {}
+                return {}
             raise ProblemError(
                 f"solver.derivatives: {self.derivatives}: {e} (transcription.lift_designs: "
                 "true makes the design arguments NLP variables; or use casadi)"

@@ -317,7 +317,7 @@ def load_problem(path: str | Path, overrides: Sequence[str] = ()) -> ProblemSpec
         solver_options={
             **pf.solver.ipopt,
             "expand": pf.solver.expand,
-            **({"derivatives": pf.solver.derivatives} if pf.solver.derivatives != "casadi" else {}),
+            **({"derivatives": pf.solver.derivatives} if pf.solver.derivatives != "auto" else {}),
             **({"warm_start": dict(pf.solver.warm_start)} if pf.solver.warm_start else {}),
         },
         strategy=pf.strategy.name,

@@ -365,7 +365,7 @@ class SolverSpec(_Model):
     #: how the constraint Jacobian and Lagrangian Hessian are formed (without expand):
     #: casadi (CasADi's AD of the NLP graph), blocks (each mapped model Function differentiated
     #: once, in SX), compiled (blocks compiled by gcc, kept between runs)
-    derivatives: Literal["casadi", "blocks", "compiled"] = "casadi"
+    derivatives: Literal["auto", "casadi", "blocks", "compiled"] = "auto"
     #: IPOPT options of warm-started solves only (continuation, design steps), over the
     #: defaults of codesign_ocp.solver.WARM_START
     warm_start: dict[str, OptionValue] = Field(default_factory=dict)

@@ -79,7 +79,7 @@ def test_block_derivatives_equal_casadis(case):
 
 def test_a_solve_with_block_derivatives_is_the_same_solve():
     problem = examples.cart_pole(30)
-    ref = Solver(TranscribedNLP(problem, "radau", 3)).solve()
+    ref = Solver(TranscribedNLP(problem, "radau", 3), {"derivatives": "casadi"}).solve()
     nlp = TranscribedNLP(examples.cart_pole(30), "radau", 3)
     solver = Solver(nlp, {"derivatives": "blocks"})
     sol = solver.solve()
@@ -103,6 +103,14 @@ def test_inputs_not_linear_in_the_variables_are_refused():
         BlockDerivatives(nlp.w, nlp.P, nlp.f_obj, nlp.g, nlp.sites)
     with pytest.raises(ProblemError, match="solver.derivatives: blocks: .*lift_designs"):
         Solver(nlp, {"derivatives": "blocks"}).function()
+    # the default, auto, takes CasADi's own derivatives and says why; lifted, the blocks
+    auto = Solver(nlp, {"print_level": 0, "print_time": False})
+    sol = auto.solve()
+    assert sol.success and sol.stats["derivatives"].startswith("casadi (auto: the inputs of")
+    lifted = TranscribedNLP(nlp.problem, "trapezoidal", lift_designs=True)
+    sol_lifted = Solver(lifted, {"print_level": 0, "print_time": False}).solve()
+    assert sol_lifted.stats["derivatives"] == "blocks (virtual machine)"
+    assert sol_lifted.objective == pytest.approx(sol.objective, rel=1e-7)
 
 
 def test_a_wrong_derivatives_option_is_exit_2_naming_the_key(capsys):
@@ -118,6 +126,9 @@ def test_the_file_option_reaches_the_solver():
     spec = api.load(ROOT / "problems" / "benchmarks" / "cart_pole.yaml",
                     set={"solver.derivatives": "blocks", "solver.expand": False})  # fmt: skip
     assert spec.solver_options["derivatives"] == "blocks"
+    default = api.load(ROOT / "problems" / "benchmarks" / "cart_pole.yaml")
+    assert "derivatives" not in default.solver_options  # the Solver's own default: auto
+    assert Solver(TranscribedNLP(examples.cart_pole(10), "radau", 3)).derivatives == "auto"
 
 
 def test_an_objective_nonlinear_in_the_block_outputs_is_refused():
