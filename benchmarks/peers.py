@@ -505,23 +505,24 @@ NOTES = (
     "controls at every node with value continuity (no rate continuity), the F^2 cost as a state, "
     "the example's control scaling (ref 0.01).",
     "Where a peer wins (see the tables): rockit's solve is faster than the toolkit's at every "
-    "N with the force held (about 2-3x on the cart-pole, in fewer iterations at N = 1600: 13 "
+    "N with the force held (1.4-2.4x on the cart-pole, in fewer iterations at N = 1600: 13 "
     "against 28, the same NLP scaled differently) and, lifted, on the suspension at N = 1000 "
     "(10.6 s against 11.9 s in 48 iterations each, the lifted NLP's iterations 30 % dearer "
-    "than the file's expanded ones, 9.3 s in 49); rockit's build is what costs it: 24-62x the "
+    "than the file's expanded ones, 9.3 s in 49); rockit's build is what costs it: 32-117x the "
     "toolkit's on the cart-pole, 3.8x on the suspension with the file's settings (the dense "
     "design rows' colouring), 102x with the design lifted. On the suspension the toolkit is "
     "3.1x (file's settings) or 8.2x (lifted, block derivatives) faster than rockit in total. "
     "(The first lifting copied the derived quantities, tied to the design by nonlinear links: "
     "80 iterations instead of 49, 4.8x; copies of the design itself, tied by linear links, "
-    "keep the unlifted NLP's iterations.) "
-    "The toolkit's cart-pole is not expanded: SX expansion makes its solve 1.5-1.8x faster "
-    "and its build 4-5x slower (N = 100 to 1600), slower in total. dymos's controls "
+    "keep the unlifted NLP's iterations.) The toolkit runs its defaults: not expanded, and "
+    "its derivatives block by block (`solver.derivatives: auto`; CasADi's own made the "
+    "cart-pole's solves 15-25 % slower, and the toolkit under 20x faster than dymos at N = 25 "
+    "and 50 in the previous version of this table; SX expansion, measured then, made the "
+    "solve 1.5-1.8x faster and the build 4-5x slower, slower in total). dymos's controls "
     "(values at all four nodes of a segment, continuous across segments) are as accurate per "
-    "interval as the toolkit's Radau node controls at N = 100 and more accurate at N = 400; "
-    "at N = 25 and 50, where fixed costs dominate, the toolkit is less than 20x faster than "
-    "dymos (see the ratios). The toolkit's held force (rockit's only control kind) is far less "
-    "accurate per interval than node controls, which is why they are the toolkit's default.",
+    "interval as the toolkit's Radau node controls at N = 100 and more accurate at N = 400. "
+    "The toolkit's held force (rockit's only control kind) is far less accurate per interval "
+    "than node controls, which is why they are the toolkit's default.",
 )
 
 
