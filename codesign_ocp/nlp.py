@@ -30,12 +30,16 @@ from .transcription import Transcription, make_transcription
 from .transcription.controls import ControlGrid, Weights, weights_matrix
 from .transcription.points import PointLayout, point_layout
 
-#: lift_designs="auto" lifts the designs from this many intervals (all scenarios) on. Below it
-#: the colouring of the dense design rows (quadratic in N) costs less than the lifted NLP's
-#: bigger KKT system (2.4x the time per IPOPT iteration on the suspension, whose 8 derived
-#: quantities are copied): break-even near 2 x 2000 intervals there, lifting pays from 2 x 4000
-#: (benchmarks/transcription.py --part lifting)
+#: lift_designs="auto" lifts the designs of an NLP its solver expands into one SX graph from
+#: this many intervals (all scenarios) on: below it the SX set-up of the unlifted NLP (its dense
+#: design rows' colouring) is cheaper than that of the lifted one, whose every block computes
+#: the derived quantities (short.yaml, 2 x 200: 0.6 s against 1.6 s; thesis.yaml's Radau-3 at
+#: 2 x 1000: 25 s against 13 s). Not expanded, a lifted NLP gets block derivatives and pays at
+#: every size measured (the suspension at 2 x 100 to 2 x 1000: 0.41 against 0.58 s up to 9.9
+#: against 14.7 s); auto lifts it from `LIFT_MIN_INTERVALS_UNEXPANDED`, where the gain is
+#: seconds, and keeps the small NLPs of examples and notebooks free of copies.
 LIFT_MIN_INTERVALS = 8000
+LIFT_MIN_INTERVALS_UNEXPANDED = 1000
 
 
 def _vals(vs: list[Variable], attr: str) -> np.ndarray:
@@ -176,7 +180,11 @@ class TranscribedNLP:
         path_at_interior: bool = False,
         lift_designs: bool | str = "auto",
         lift_block: int = 1,
+        solver_expand: bool = False,
     ) -> None:
+        """`solver_expand`: whether the solver will expand this NLP into one SX graph (the
+        YAML's `solver.expand`): `lift_designs: auto` lifts from `LIFT_MIN_INTERVALS`
+        intervals if it will, else from `LIFT_MIN_INTERVALS_UNEXPANDED`."""
         t_start = time.perf_counter()
         problem.validate()
         self.problem = problem
@@ -201,8 +209,9 @@ class TranscribedNLP:
         self.d_scale = _vals(self.designs, "scale")
         self._build_functions()
         total = sum(sc.N for sc in problem.scenarios)
+        auto = total >= (LIFT_MIN_INTERVALS if solver_expand else LIFT_MIN_INTERVALS_UNEXPANDED)
         self.lift = bool(self.copied.any()) and (
-            lift_designs is True or (lift_designs == "auto" and total >= LIFT_MIN_INTERVALS)
+            lift_designs is True or (lift_designs == "auto" and auto)
         )
         self._assemble()
         self.time_build_s = time.perf_counter() - t_start

@@ -313,7 +313,8 @@ def load_problem(path: str | Path, overrides: Sequence[str] = ()) -> ProblemSpec
         path=path,
         config=config,
         problem=problem,
-        transcription=pf.transcription.model_dump(),
+        # `lift_designs: auto` decides by whether the solver expands the NLP
+        transcription={**pf.transcription.model_dump(), "solver_expand": pf.solver.expand},
         solver_options={
             **pf.solver.ipopt,
             "expand": pf.solver.expand,

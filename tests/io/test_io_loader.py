@@ -43,13 +43,14 @@ def test_defaults_are_filled_in(tmp_path):
     spec = load_problem(write(tmp_path, SMALL))
     c = spec.config
     assert c["scenarios"][0]["name"] == "nominal"
-    assert c["transcription"] == spec.transcription
     assert spec.transcription == {
         "scheme": "radau",
         "degree": 3,
         "lift_designs": "auto",
         "lift_block": 1,
+        "solver_expand": True,  # solver.expand, for lift_designs: auto
     }
+    assert {**c["transcription"], "solver_expand": True} == spec.transcription
     assert spec.solver_options == {"tol": 1e-8, "max_iter": 3000, "expand": True}
     assert spec.strategy == "simultaneous" and spec.strategy_options == {}
     assert c["states"]["x"] == {"lb": None, "ub": None, "init": None, "scale": None, "unit": ""}
