@@ -64,7 +64,13 @@ def ipopt_as_toolkit(options: dict) -> dict:
     pivots and reallocated its memory, IPOPT corrected the inertia at almost every iteration."""
     merged = {k[6:]: v for k, v in DEFAULT_IPOPT.items() if k.startswith("ipopt.")}
     merged.update(options)
-    return {k: v for k, v in merged.items() if k not in ("print_level", "sb")}
+    # SPRAL's options only where it solves (cyipopt's IPOPT, dymos's, is built without it)
+    spral = merged.get("linear_solver") == "spral"
+    return {
+        k: v
+        for k, v in merged.items()
+        if k not in ("print_level", "sb") and (spral or not k.startswith("spral_"))
+    }
 
 
 #: CasADi options a rockit user gives the NLP solver: one SX graph (rockit's own examples do),

@@ -124,6 +124,13 @@ DEFAULT_IPOPT = {
     # without end. Without it MUMPS scales rows and columns iteratively (its automatic choice):
     # 2 091 delayed pivots, 11 iterations, 0.9 s; the same iterations on the other benchmarks.
     "ipopt.mumps_permuting_scaling": 0,
+    # SPRAL's defaults (ordering and scaling from a matching of the values) redo the analysis
+    # at every factorization: on ground.yaml's NLP (23 725 variables, 9 iterations) 5.4 s of
+    # symbolic and 7.8 s of numeric factorization in IPOPT's 15.3 s. A METIS ordering (of the
+    # pattern: analysed once) with the auction scaling: 0.35 s and 4.0 s, 6.3 s in all, the
+    # same iterations (benchmarks/drone.py; none instead of auction: 6.1 s)
+    "ipopt.spral_order": "metis",
+    "ipopt.spral_scaling": "auction",
     "ipopt.tol": 1e-8,
     "ipopt.max_iter": 3000,
     "ipopt.print_level": 0,
