@@ -213,6 +213,10 @@ class TranscribedNLP:
         self.lift = bool(self.copied.any()) and (
             lift_designs is True or (lift_designs == "auto" and auto)
         )
+        # the interval and algebraic Functions as the point calls see them, once for all
+        # scenarios (block derivatives differentiate each distinct Function once)
+        self._interval_at = self._reading_copies(self.interval)
+        self._g_alg_at = self._reading_copies(self.g_alg)
         self._assemble()
         self.time_build_s = time.perf_counter() - t_start
         #: (constraint-Jacobian, lower Lagrangian-Hessian) nonzeros of the IPOPT set-up that
@@ -468,7 +472,6 @@ class TranscribedNLP:
             Zp = Zs * ca.repmat(ca.DM(self.z_scale), 1, pts.n)
 
         static_at, s_sl = self._design_copies(sc, V, G, D, Pf, Ps, grid)
-        interval, g_alg = self._reading_copies(self.interval), self._reading_copies(self.g_alg)
 
         def controls_at(which: list[tuple[int, float]] | str) -> ca.MX:
             """Control values (nu x n) at interval points [(k, tau)], 'grid' or 'points'."""
@@ -495,7 +498,7 @@ class TranscribedNLP:
         Z_eval = Zp[:, pts.eval_cols.ravel().tolist()] if nz else ca.MX(0, n_int)
         defect, quad = mapped_call(
             self.sites,
-            interval,
+            self._interval_at,
             N,
             Xp[:, :N],
             Xp[:, 1:],
@@ -528,7 +531,7 @@ class TranscribedNLP:
             t_cols = sc.t0 + (T - sc.t0) * ca.DM(cum[pts.interval] + frac[pts.interval] * pts.tau).T
             (res,) = mapped_call(
                 self.sites,
-                g_alg,
+                self._g_alg_at,
                 pts.n,
                 X_all,
                 Zp,

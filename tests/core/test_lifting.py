@@ -46,6 +46,8 @@ def test_lifted_suspension_has_the_same_optimum(block):
     copied = {nlp.variables.entry(int(i))["component"] for i in rows}
     assert copied == {"d", "D", "p", "Na", "D0", "Dp"}
     assert sol.max_violation_by_group()["design_links.ramp"] < 1e-12  # linear links
+    # both roads call one interval Function (block derivatives form each distinct one once)
+    assert len({id(s.function) for s in nlp.sites if s.function.name().startswith("interval")}) == 1
 
 
 def test_lifting_removes_the_dense_design_rows():
