@@ -50,7 +50,7 @@ import numpy as np
 from codesign_ocp import examples
 from codesign_ocp.atomic import write_json, write_text
 from codesign_ocp.nlp import TranscribedNLP
-from codesign_ocp.solver import DEFAULT_IPOPT, Solver
+from codesign_ocp.solver import Solver, ipopt_options
 
 J_STAR = 58.8076674582
 IPOPT = {"tol": 1e-8, "max_iter": 3000, "linear_solver": "mumps"}
@@ -58,19 +58,12 @@ IPOPT = {"tol": 1e-8, "max_iter": 3000, "linear_solver": "mumps"}
 
 def ipopt_as_toolkit(options: dict) -> dict:
     """The IPOPT options the toolkit's Solver runs with when given `options` (its defaults
-    under them, among which MUMPS without its MC64 permuting scaling: see DEFAULT_IPOPT), by
+    under them, among which MUMPS without its MC64 permuting scaling: see solver.DEFAULT_IPOPT), by
     bare name and without the print options: what every peer is given, so all run one IPOPT.
     Without it rockit's suspension took 179 iterations at 7.5 s each (tf = 0.1 s): MUMPS delayed
     pivots and reallocated its memory, IPOPT corrected the inertia at almost every iteration."""
-    merged = {k[6:]: v for k, v in DEFAULT_IPOPT.items() if k.startswith("ipopt.")}
-    merged.update(options)
-    # SPRAL's options only where it solves (cyipopt's IPOPT, dymos's, is built without it)
-    spral = merged.get("linear_solver") == "spral"
-    return {
-        k: v
-        for k, v in merged.items()
-        if k not in ("print_level", "sb") and (spral or not k.startswith("spral_"))
-    }
+    merged = {k[6:]: v for k, v in ipopt_options(options).items() if k.startswith("ipopt.")}
+    return {k: v for k, v in merged.items() if k not in ("print_level", "sb")}
 
 
 #: CasADi options a rockit user gives the NLP solver: one SX graph (rockit's own examples do),

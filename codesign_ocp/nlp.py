@@ -272,22 +272,18 @@ class TranscribedNLP:
         x0, xf = pb.boundary_syms()
         self._end_args = [x0, xf, d, p, pb.final_time]
         self._model_args = args
-        # which design variables and derived quantities the point-wise Functions use (those
-        # a lifted NLP copies to every grid point)
+        # the design variables a lifted NLP copies: those the point Functions read, directly
+        # or through a derived quantity
         point = [pb.rhs(), L, pb.residuals()]
         point += [c.expr for c in pb.constraints if c.kind == "path"]
         static = ca.vertcat(d, pb.syms("derived"))
         used = set(ca.jacobian(ca.vertcat(*point), static).sparsity().get_col())
-        self.static_used = np.array([i in used for i in range(static.numel())], bool)
-        # the design variables a lifted NLP copies: those the point Functions read, directly
-        # or through a derived quantity
-        der = np.nonzero(self.static_used[self.nd :])[0].tolist()
-        via = (
-            set(ca.jacobian(self.derived(d, pb.syms("parameter"))[der], d).sparsity().get_col())
-            if der
-            else set()
-        )
-        self.copied = np.array([self.static_used[i] or i in via for i in range(self.nd)], bool)
+        der = [i - self.nd for i in sorted(used) if i >= self.nd]
+        if der:
+            used |= set(
+                ca.jacobian(self.derived(d, pb.syms("parameter"))[der], d).sparsity().get_col()
+            )
+        self.copied = np.array([i in used for i in range(self.nd)], bool)
         self._model_names = names
 
     # ---- assembly -----------------------------------------------------------------------

@@ -124,18 +124,23 @@ DEFAULT_IPOPT = {
     # without end. Without it MUMPS scales rows and columns iteratively (its automatic choice):
     # 2 091 delayed pivots, 11 iterations, 0.9 s; the same iterations on the other benchmarks.
     "ipopt.mumps_permuting_scaling": 0,
-    # SPRAL's defaults (ordering and scaling from a matching of the values) redo the analysis
-    # at every factorization: on ground.yaml's NLP (23 725 variables, 9 iterations) 5.4 s of
-    # symbolic and 7.8 s of numeric factorization in IPOPT's 15.3 s. A METIS ordering (of the
-    # pattern: analysed once) with the auction scaling: 0.35 s and 4.0 s, 6.3 s in all, the
-    # same iterations (benchmarks/drone.py; none instead of auction: 6.1 s)
-    "ipopt.spral_order": "metis",
-    "ipopt.spral_scaling": "auction",
     "ipopt.tol": 1e-8,
     "ipopt.max_iter": 3000,
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": False,
+}
+
+
+#: defaults of one linear solver, given only where it solves (an IPOPT built without SPRAL, as
+#: cyipopt's, does not know its options)
+LINEAR_SOLVER_DEFAULTS = {
+    # SPRAL's defaults (ordering and scaling from a matching of the values) redo the analysis
+    # at every factorization: on ground.yaml's NLP (23 725 variables, 9 iterations) 5.4 s of
+    # symbolic and 7.8 s of numeric factorization in IPOPT's 15.3 s. A METIS ordering (of the
+    # pattern: analysed once) with the auction scaling: 0.35 s and 4.0 s, 6.3 s in all, the
+    # same iterations (benchmarks/drone.py; none instead of auction: 6.1 s)
+    "spral": {"ipopt.spral_order": "metis", "ipopt.spral_scaling": "auction"},
 }
 
 
@@ -165,9 +170,12 @@ def _prefixed(options: Mapping[str, Any] | None) -> dict:
     }
 
 
-def _ipopt_options(options: Mapping[str, Any] | None) -> dict:
-    """Merge user options over the defaults."""
-    return {**DEFAULT_IPOPT, **_prefixed(options)}
+def ipopt_options(options: Mapping[str, Any] | None) -> dict:
+    """The nlpsol options a Solver runs with: `options` over the defaults, those of the
+    linear solver in use included."""
+    given = _prefixed(options)
+    chosen = given.get("ipopt.linear_solver", "mumps")
+    return {**DEFAULT_IPOPT, **LINEAR_SOLVER_DEFAULTS.get(chosen, {}), **given}
 
 
 def _name_bad_option(options: Mapping[str, Any]) -> None:
@@ -289,7 +297,7 @@ class Solver:
         self.derivatives_how = "casadi"
         self._derivative_extra: dict | None = None  # nlpsol's jac_g, hess_lag: formed once
         self.warm_options = _prefixed({**WARM_START, **dict(warm)})
-        self.options = _ipopt_options(options)
+        self.options = ipopt_options(options)
         self.options.setdefault("expand", expand)
         self._solvers: dict[bool, ca.Function] = {}
         self._jac_sp: ca.Sparsity | None = None

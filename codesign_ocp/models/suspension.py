@@ -154,7 +154,7 @@ def plant_constraints(
     """The nine plant constraints g1..g9 (feasible when ≤ 0), keyed by PLANT_CONSTRAINT_NAMES
     (`q`: `derived(xp, c)` if the caller has it)."""
     d, D, p, Na, D0, Dp, Ds = _unpack(xp)
-    q = q or derived(xp, c)
+    q = derived(xp, c) if q is None else q
     L0, Ls = q["L0"], q["Ls"]
     values = (
         4 - q["C"],
@@ -180,7 +180,7 @@ def state_constraint_bounds(
     to the rough road only; the three damper limits (``damper_pressure`` 1/a4,
     ``damper_velocity`` vmax, ``valve_lift`` 1/a8) to both roads, as |ξ4 − ξ2| ≤ limit.
     """
-    q = q or derived(xp, c)
+    q = derived(xp, c) if q is None else q
     L0, Ls, dg = q["L0"], q["Ls"], q["delta_g"]
     return {
         "rattle_space": L0 - Ls - c.LB - dg,

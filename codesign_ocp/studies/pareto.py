@@ -108,7 +108,7 @@ class FrontNLP:
         import casadi as ca
 
         from .. import setup_cache
-        from ..solver import WARM_START, _ipopt_options, _prefixed
+        from ..solver import WARM_START, _prefixed, ipopt_options
 
         self.nlp = nlp
         out = nlp.term_values  # f_obj's own nodes: a call of term_function would evaluate
@@ -123,7 +123,7 @@ class FrontNLP:
         opts = dict(options)
         expand = bool(opts.pop("expand", False))
         warm = opts.pop("warm_start", None) or {}
-        base = {**_ipopt_options(opts), "expand": expand}
+        base = {**ipopt_options(opts), "expand": expand}
         self.options = {False: base, True: {**base, **_prefixed({**WARM_START, **dict(warm)})}}
         self.key = (setup_cache.structure_key(nlp), "front", repr([p.parts for p in picks]))
 

@@ -182,13 +182,13 @@ def validate_points(path: str, base: Sequence[str], points: Sequence[Point]) -> 
 def _check_solver_options(options: dict, seen: set[str]) -> None:
     """IPOPT refuses unknown options only when a solver is made: try each distinct set once on
     a one-variable NLP (ProblemError naming the option)."""
-    from ..solver import _ipopt_options, _name_bad_option
+    from ..solver import _name_bad_option, ipopt_options
 
     opts = {k: v for k, v in options.items() if k not in ("expand", "warm_start")}
     key = repr(sorted(opts.items()))
     if key not in seen:
         seen.add(key)
-        _name_bad_option(_ipopt_options(opts))
+        _name_bad_option(ipopt_options(opts))
 
 
 def file_source(path: str | Path) -> dict[str, str]:

@@ -75,6 +75,10 @@ def test_peers_get_the_toolkits_ipopt_options():
     assert opts["mumps_permuting_scaling"] == DEFAULT_IPOPT["ipopt.mumps_permuting_scaling"]
     assert opts["tol"] == 1e-6 and opts["mu_strategy"] == "adaptive"
     assert "print_level" not in opts and "sb" not in opts
+    # SPRAL's defaults only where SPRAL solves (cyipopt's IPOPT, dymos's, has no SPRAL)
+    assert not any(k.startswith("spral_") for k in opts)
+    spral = peers.ipopt_as_toolkit({"linear_solver": "spral", "spral_scaling": "none"})
+    assert spral["spral_order"] == "metis" and spral["spral_scaling"] == "none"
 
 
 def test_prediction_of_a_skipped_run_follows_the_measured_growth():
