@@ -10,9 +10,18 @@ Here the Jacobian and the Lagrangian Hessian of one block (one column of a mappe
 are formed once, symbolically in SX, where structural zeros drop out, and mapped over the
 blocks. The NLP's own derivatives follow by the chain rule through the rest of the graph, the
 "glue" (scaling, slicing, control interpolation, boundary and design terms), whose derivatives
-CasADi forms as usual: it holds no mapped model Function. The block inputs must be linear in
-the NLP variables (their Jacobian a constant of the parameters): the point Functions' design
-arguments are then lifted copies, not the nonlinear derived quantities of the design.
+CasADi forms as usual: it holds no mapped model Function.
+
+The blocks are differentiated with respect to their inputs, which must be linear in the
+variables they are assembled over. A block input that is not linear in the NLP variables w
+(the derived quantities of the design, ks(D), cs(D), ..., computed once and broadcast to every
+interval) is cut: a symbol z stands for it, the blocks' derivatives are assembled over (w, z),
+and the chain rule through z = a(w) gives those over w:
+
+    J = J_w + J_z A,    H = H_ww + H_wz A + A' H_zw + A' H_zz A + sum_i nu_i hess(a_i),
+
+with A = da/dw and nu = dL/dz. The cut inputs are a few numbers of the design, so these
+products are small; a lifted NLP (design copies as the point Functions' arguments) has none.
 """
 
 from __future__ import annotations
@@ -49,32 +58,38 @@ class Unsupported(Exception):
     """The NLP does not have the structure block derivatives need (the reason)."""
 
 
-def _columns(site: Site) -> ca.MX:
-    """The block inputs as a matrix, one column per block: input i of block k is
-    ``args[i][:, k c_i : (k + 1) c_i]`` (or the whole of args[i] when it is broadcast)."""
+def _columns(site: Site, active: Sequence[bool]) -> ca.MX:
+    """The block inputs flagged in `active` as a matrix, one column per block: input i of
+    block k is ``args[i][:, k c_i : (k + 1) c_i]`` (or the whole of args[i] when it is
+    broadcast)."""
     F, n, rows = site.function, site.n, []
     for i, a in enumerate(site.args):
         r, c = F.size_in(i)
-        if r * c == 0:
+        if r * c == 0 or not active[i]:
             continue
         full = a if a.size2() == c * n else ca.repmat(a, 1, n)
         rows.append(ca.reshape(full, r * c, n))
-    return ca.vertcat(*rows)
+    return ca.vertcat(*rows) if rows else ca.MX(0, n)
 
 
-def _block_functions(F: ca.Function) -> tuple[ca.Function, ca.Function, int, int]:
-    """SX Functions of one block: J(v) = dy/dv and H(v, mu) = d2(mu'y)/dv2, with v the
-    block's inputs and y its outputs, each stacked column-wise (`_columns`)."""
+def _block_functions(
+    F: ca.Function, active: Sequence[bool]
+) -> tuple[ca.Function, ca.Function, int, int]:
+    """SX Functions of one block: J(v, q) = dy/dv and H(v, q, mu) = (d2(mu'y)/dv2,
+    d(mu'y)/dv), with v the block's `active` inputs (those that vary with the NLP variables),
+    q the others (parameters, data) and y its outputs, each stacked column-wise (`_columns`).
+    The inputs that are constants of the NLP are not differentiated."""
     if not F.is_a("SXFunction"):
         F = F.expand()
     ins = F.sx_in()
-    v = ca.vertcat(*[ca.vec(s) for s in ins])
+    v = ca.vertcat(*[ca.vec(s) for s, a in zip(ins, active) if a])
+    q = ca.vertcat(*[ca.vec(s) for s, a in zip(ins, active) if not a])
     y = ca.vertcat(*[ca.vec(o) for o in F.call(ins)])
     mu = ca.SX.sym("mu", y.numel())
     J = ca.jacobian(y, v)
-    H = ca.hessian(ca.dot(mu, y), v)[0]
-    jf = ca.Function(f"{F.name()}_block_jac", [v], [J])
-    hf = ca.Function(f"{F.name()}_block_hess", [v, mu], [H])
+    H, grad = ca.hessian(ca.dot(mu, y), v)
+    jf = ca.Function(f"{F.name()}_block_jac", [v, q], [J])
+    hf = ca.Function(f"{F.name()}_block_hess", [v, q, mu], [H, grad])
     return jf, hf, int(v.numel()), int(y.numel())
 
 
@@ -98,7 +113,9 @@ class BlockDerivatives:
     ) -> None:
         if not sites:
             raise Unsupported("no mapped model Functions")
-        self.w, self.p, self.sites = w, p, list(sites)
+        self.w, self.p = w, p
+        self._cut_inputs(list(sites))
+        nw = w.numel()
         outs, hats, self._Y = [], [], []
         for s in self.sites:
             F = s.function
@@ -119,18 +136,27 @@ class BlockDerivatives:
                 if any(s.function.name() in name for name in called):
                     raise Unsupported(f"the {what} call {s.function.name()} outside its map")
         self._Yall = ca.vertcat(*[ca.vec(Y) for Y in self._Y])
-        self._V = [_columns(s) for s in self.sites]
+        nlp_vars = ca.vertcat(w, self.z)
+        actives = [
+            tuple(a.numel() > 0 and ca.depends_on(a, nlp_vars) for a in s.args)
+            for s in self.sites
+        ]
+        self._V = [_columns(s, act) for s, act in zip(self.sites, actives)]
+        self._Q = [_columns(s, [not x for x in act]) for s, act in zip(self.sites, actives)]
         self._JV = []
         for s, V in zip(self.sites, self._V):
-            JV = ca.jacobian(ca.vec(V), w)
-            if ca.depends_on(JV, w):
+            JV = ca.horzcat(ca.jacobian(ca.vec(V), w), ca.jacobian(ca.vec(V), self.z))
+            if ca.depends_on(JV, w) or ca.depends_on(JV, self.z):
                 raise Unsupported(
                     f"the inputs of {s.function.name()} are not linear in the NLP variables"
                 )
             self._JV.append(JV)
+        self._nw = nw
         made: dict[int, tuple] = {}
-        for s in self.sites:
-            made.setdefault(id(s.function), _block_functions(s.function))
+        for s, act in zip(self.sites, actives):
+            key = (id(s.function), act)
+            if key not in made:
+                made[key] = _block_functions(s.function, act)
         #: how the block derivatives run: "virtual machine", "compiled", "compiled (k new)"
         self.how = "virtual machine"
         if compile:
@@ -139,11 +165,59 @@ class BlockDerivatives:
             for i, k in enumerate(keys):
                 made[k] = (*built.value[2 * i : 2 * i + 2], *made[k][2:])
             self.how = built.how
-        self._blocks = [made[id(s.function)] for s in self.sites]
+        self._blocks = [made[(id(s.function), act)] for s, act in zip(self.sites, actives)]
+
+    def _cut_inputs(self, sites: list[Site]) -> None:
+        """`self.sites`: `sites` with every input that is not linear in w replaced by a part
+        of the symbol `self.z` (one part per distinct input expression); `self.a`: what z
+        stands for, as an expression of (w, p)."""
+        w = self.w
+        parts: list[ca.MX] = []
+        seen: dict[int, ca.MX] = {}
+        pending: list[tuple[ca.MX, int, int]] = []  # (expression, start in z, size)
+        new_args: list[list] = []
+        n = 0
+        for s in sites:
+            args = []
+            for a in s.args:
+                if a.numel() == 0 or not ca.depends_on(ca.jacobian(ca.vec(a), w), w):
+                    args.append(a)
+                    continue
+                key = hash(a)
+                if key not in seen:
+                    seen[key] = a
+                    pending.append((a, n, a.numel()))
+                    n += a.numel()
+                args.append(key)
+            new_args.append(args)
+        self.z = ca.MX.sym("z_cut", n)
+        starts = {hash(a): (start, size, a.shape) for a, start, size in pending}
+        for a, _, _ in pending:
+            parts.append(ca.vec(a))
+        self.a = ca.vertcat(*parts) if parts else ca.MX(0, 1)
+        self.sites = []
+        for s, args in zip(sites, new_args):
+            cut = []
+            for a in args:
+                if isinstance(a, int):
+                    start, size, shape = starts[a]
+                    a = ca.reshape(self.z[start : start + size], *shape)
+                cut.append(a)
+            self.sites.append(Site(s.function, s.n, cut, s.outs))
 
     def _back(self, exprs: list[ca.MX]) -> list[ca.MX]:
-        """Expressions of the glue's output symbols as expressions of (w, p)."""
-        return ca.graph_substitute(exprs, self._Y, [_stack(s) for s in self.sites])
+        """Expressions of the glue's output symbols and of z as expressions of (w, p)."""
+        return ca.graph_substitute(
+            exprs, [*self._Y, self.z], [*(_stack(s) for s in self.sites), self.a]
+        )
+
+    def _padded(self, e: ca.MX, rows: bool) -> ca.MX:
+        """`e` (over w) with zero columns (and rows, if `rows`) for z."""
+        nz = self.z.numel()
+        if not nz:
+            return e
+        e = ca.horzcat(e, ca.MX(e.size1(), nz))
+        return ca.vertcat(e, ca.MX(nz, e.size2())) if rows else e
 
     def jac_g(self) -> ca.Function:
         """Function(x, p) -> (g, jac_g_x), nlpsol's signature."""
@@ -151,12 +225,17 @@ class BlockDerivatives:
         J = ca.jacobian(g, w)
         Gy = ca.jacobian(g, Yall)
         blocks, lefts, start = [], [], 0
-        for s, V, Y, (jf, _, _, _) in zip(self.sites, self._V, self._Y, self._blocks):
+        for s, V, Q, Y, (jf, _, _, _) in zip(
+            self.sites, self._V, self._Q, self._Y, self._blocks
+        ):
             size = Y.numel()
-            blocks.append((jf.map(s.n)(V), jf.sparsity_out(0), s.n))
+            blocks.append((jf.map(s.n)(V, Q), jf.sparsity_out(0), s.n))
             lefts.append(Gy[:, start : start + size])
             start += size
-        J = self._assemble(J, blocks, lefts, self._JV, upper=False)
+        J = self._assemble(self._padded(J, False), blocks, lefts, self._JV, upper=False)
+        if self.z.numel():  # the chain rule through z = a(w)
+            nw = self._nw
+            J = J[:, :nw] + ca.mtimes(J[:, nw:], ca.jacobian(self.a, w))
         g_val, J = self._back([g, J])
         return ca.Function("block_jac_g", [w, self.p], [g_val, J], ["x", "p"], ["g", "jac_g_x"])
 
@@ -220,13 +299,27 @@ class BlockDerivatives:
             # the NLP's own assembly is linear in the block outputs (scaled defects, sums of
             # quadratures); their second derivatives through the glue are not formed here
             raise Unsupported("the objective or constraints are nonlinear in the block outputs")
-        blocks, start = [], 0
-        for s, V, (_, hf, _, ny), Y in zip(self.sites, self._V, self._blocks, self._Y):
+        blocks, grads, start = [], [], 0
+        for s, V, Q, (_, hf, _, ny), Y in zip(
+            self.sites, self._V, self._Q, self._blocks, self._Y
+        ):
             size = Y.numel()
             M = ca.reshape(mu[start : start + size], ny, s.n)
             start += size
-            blocks.append((hf.map(s.n)(V, M), hf.sparsity_out(0), s.n))
-        H = self._assemble(H, blocks, [JV.T for JV in self._JV], self._JV, upper=True)
+            Hb, Gb = hf.map(s.n)(V, Q, M)
+            blocks.append((Hb, hf.sparsity_out(0), s.n))
+            grads.append(ca.vec(Gb))
+        H = self._assemble(
+            self._padded(H, True), blocks, [JV.T for JV in self._JV], self._JV, upper=True
+        )
+        if self.z.numel():
+            # nu = dL/dz: the blocks' gradients in their inputs, through the inputs' selection
+            nu = 0
+            for JV, G in zip(self._JV, grads):
+                Jz = JV[:, self._nw :]
+                c = self._constant(Jz)
+                nu = nu + ca.mtimes(_to_dm(c.T) if c is not None else Jz.T, G)
+            H = self._through_cut(H, nu)
         (H,) = self._back([H])
         return ca.Function(
             "block_hess_lag",
@@ -235,6 +328,21 @@ class BlockDerivatives:
             ["x", "p", "lam_f", "lam_g"],
             ["triu_hess_gamma_x_x"],
         )
+
+    def _through_cut(self, H: ca.MX, nu: ca.MX) -> ca.MX:
+        """The upper triangle of the Hessian over w from that over (w, z) (upper triangle,
+        `H`) and the Lagrangian's gradient `nu` in z, by the chain rule through z = a(w)."""
+        w, z, a, nw = self.w, self.z, self.a, self._nw
+        A = ca.jacobian(a, w)
+        Hwz = H[:nw, nw:]
+        Hzz = H[nw:, nw:]
+        Hzz = Hzz + Hzz.T - ca.diag(ca.diag(Hzz))
+        nu_sym = ca.MX.sym("nu", z.numel())
+        curvature = ca.hessian(ca.dot(nu_sym, a), w)[0]
+        curvature = ca.graph_substitute([curvature], [nu_sym], [nu])[0]
+        C = ca.mtimes(Hwz, A)
+        T = C + C.T + ca.mtimes([A.T, Hzz, A]) + curvature
+        return H[:nw, :nw] + ca.triu(T)
 
     def options(self) -> dict:
         """nlpsol options that use these derivatives."""

@@ -272,12 +272,13 @@ class Solver:
 
     expand=False (default) keeps the NLP an MX graph of mapped SX Functions: set-up is fast and
     does not grow with an expanded graph; expand=True makes it one SX graph, slower to set up
-    (derivatives of the whole graph) and faster to evaluate. benchmarks/transcription.py has both.
-    The option ``derivatives`` (without expand) chooses how the constraint Jacobian and the
-    Lagrangian Hessian are formed: ``casadi`` (CasADi's AD of the MX graph), ``blocks`` (each
-    mapped Function differentiated once in SX, `derivatives.BlockDerivatives`), ``compiled``
-    (the same, its block Functions compiled by gcc and kept in `compiled.cache_directory`) or
-    ``auto`` (the default: ``blocks`` where the NLP has their structure, else ``casadi``).
+    and faster to evaluate. benchmarks/transcription.py has both.
+    The option ``derivatives`` chooses how the constraint Jacobian and the Lagrangian Hessian
+    are formed: ``casadi`` (CasADi's AD of the graph, expanded or not), ``blocks`` (each
+    mapped Function differentiated once in SX, `derivatives.BlockDerivatives`; with expand
+    the assembled derivatives are expanded in turn), ``compiled`` (the same, its block
+    Functions compiled by gcc and kept in `compiled.cache_directory`) or ``auto`` (the
+    default: ``blocks`` where the NLP has their structure, else ``casadi``).
     """
 
     def __init__(
@@ -348,7 +349,7 @@ class Solver:
     def _derivative_options(self, opts: Mapping[str, Any]) -> dict:
         """nlpsol's jac_g and hess_lag of the chosen `derivatives` (none: CasADi's own), formed
         once for the cold and the warm-started nlpsol alike."""
-        if self.derivatives == "casadi" or opts.get("expand"):
+        if self.derivatives == "casadi":
             return {}
         if self._derivative_extra is not None:
             return self._derivative_extra
@@ -364,10 +365,14 @@ class Solver:
                 self._derivative_extra = {}
                 return {}
             raise ProblemError(
-                f"solver.derivatives: {self.derivatives}: {e} (transcription.lift_designs: "
-                "true makes the design arguments NLP variables; or use casadi)"
+                f"solver.derivatives: {self.derivatives}: {e} (auto or casadi forms CasADi's "
+                "own derivatives)"
             ) from None
         self.derivatives_how = f"blocks ({bd.how})"
+        if opts.get("expand") and self.derivatives != "compiled":
+            # expand: the derivatives too are one SX graph each (a compiled block stays a call)
+            extra = {k: f.expand() for k, f in extra.items()}
+            self.derivatives_how = f"blocks ({bd.how}, expanded)"
         self._derivative_extra = extra
         return extra
 

@@ -16,7 +16,6 @@ import pytest
 from codesign_ocp import api, compiled, examples
 from codesign_ocp.cli import main
 from codesign_ocp.derivatives import BlockDerivatives, Unsupported
-from codesign_ocp.errors import ProblemError
 from codesign_ocp.models.drone.config import DroneProblemConfig
 from codesign_ocp.models.drone.flights import flight
 from codesign_ocp.models.drone.problem import build_problem as drone_problem
@@ -55,17 +54,16 @@ def _both(nlp: TranscribedNLP) -> tuple[ca.Function, ca.Function]:
     return ref, ca.nlpsol("blocks", "ipopt", nlp.nlp_dict(), {**quiet, **bd.options()})
 
 
-@pytest.mark.parametrize("case", list(CASES))
-def test_block_derivatives_equal_casadis(case):
-    problem, scheme, degree = CASES[case]()
-    nlp = TranscribedNLP(problem, scheme, degree, lift_designs=True)
-    assert nlp.sites, "the NLP records its mapped model Functions"
+def _equal_derivatives(nlp: TranscribedNLP, what: str) -> None:
     ref, blocks = _both(nlp)
     rng = np.random.default_rng(3)
     x0 = np.asarray(nlp.initial_guess(), float).ravel()  # the drone's chain: finite near it
     x = x0 * (1 + 0.05 * rng.standard_normal(x0.size)) + 0.01 * rng.standard_normal(x0.size)
     p = np.asarray(nlp.parameter_vector(), float).ravel()
-    lam_g = rng.standard_normal(nlp.g.numel())
+    _equal_at(ref, blocks, x, p, rng.standard_normal(nlp.g.numel()), what)
+
+
+def _equal_at(ref, blocks, x, p, lam_g, case: str) -> None:
     for name, args in (("nlp_jac_g", [x, p]), ("nlp_hess_l", [x, p, 0.8, lam_g])):
         a = ref.get_function(name)(*args)
         b = blocks.get_function(name)(*args)
@@ -75,6 +73,55 @@ def test_block_derivatives_equal_casadis(case):
         scale = max(np.abs(Ad).max(), 1e-12)
         assert np.abs(Ad - Bd).max() <= 1e-10 * scale, f"{name} of {case}"
         assert B.nnz() <= A.nnz()  # no structural entries beyond CasADi's
+
+
+@pytest.mark.parametrize("lift", [True, False], ids=["lifted", "unlifted"])
+@pytest.mark.parametrize("case", list(CASES))
+def test_block_derivatives_equal_casadis(case, lift):
+    """Lifted, the point Functions read design copies; unlifted, the suspension's read the
+    design's derived quantities (nonlinear in it), which the block derivatives cut."""
+    problem, scheme, degree = CASES[case]()
+    nlp = TranscribedNLP(problem, scheme, degree, lift_designs=lift)
+    assert nlp.sites, "the NLP records its mapped model Functions"
+    _equal_derivatives(nlp, case)
+
+
+def test_inputs_nonlinear_in_the_variables_are_cut_and_chained():
+    """A mapped Function reading nonlinear functions of the variables, broadcast (a design's
+    derived quantity) and per block (sin of a state row), and the glue reading them too:
+    the Jacobian and Hessian through the cut equal CasADi's, curvature of the cut included."""
+    from codesign_ocp.derivatives import Site, mapped_call
+
+    n = 5
+    x_ = ca.SX.sym("x", 2)
+    s_ = ca.SX.sym("s", 2)
+    r_ = ca.SX.sym("r")
+    q_ = ca.SX.sym("q")
+    F = ca.Function(
+        "F",
+        [x_, s_, r_, q_],
+        [ca.vertcat(x_[0] * s_[0] + ca.sin(x_[1]) * s_[1] * r_, q_ * x_[0] ** 2 * r_), s_[0] * r_],
+    )
+    w = ca.MX.sym("w", 2 * n + 2)
+    p = ca.MX.sym("p", n)
+    X = ca.reshape(w[: 2 * n], 2, n)
+    D = w[2 * n :]
+    derived = ca.vertcat(ca.exp(D[0]) * D[1], D[1] ** 3 + p[0])  # broadcast to every block
+    rows = ca.sin(X[0, :]) * D[0]  # one nonlinear number per block
+    sites: list[Site] = []
+    y, z = mapped_call(sites, F, n, X, derived, rows, p.T)
+    # the glue: linear in the block outputs, nonlinear in the variables (and reads `derived`)
+    g = ca.vertcat(ca.vec(y[:, 1:] - y[:, :-1]), ca.sum2(z) + derived[0] ** 2, D[0] ** 2)
+    f = ca.sum2(y[0, :]) + D[1] * D[0]
+    bd = BlockDerivatives(w, p, f, g, sites)
+    assert bd.z.numel() == 2 + n  # the two cut inputs, each once
+    quiet = {"ipopt.print_level": 0, "print_time": False}
+    nlp = {"x": w, "p": p, "f": f, "g": g}
+    ref = ca.nlpsol("ref", "ipopt", nlp, quiet)
+    blocks = ca.nlpsol("blocks", "ipopt", nlp, {**quiet, **bd.options()})
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal(w.numel())
+    _equal_at(ref, blocks, x, rng.standard_normal(n), rng.standard_normal(g.numel()), "cut")
 
 
 def test_a_solve_with_block_derivatives_is_the_same_solve():
@@ -91,26 +138,24 @@ def test_a_solve_with_block_derivatives_is_the_same_solve():
     assert sol.objective == pytest.approx(ref.objective, rel=1e-9)
 
 
-def test_inputs_not_linear_in_the_variables_are_refused():
-    """Unlifted, the suspension's intervals read derived quantities of the design (nonlinear
-    in it): the block derivatives would be wrong, so they are refused with the reason."""
+@pytest.mark.parametrize("expand", [False, True], ids=["mx", "expanded"])
+def test_derived_quantities_take_block_derivatives_and_the_same_path(expand):
+    """Unlifted, the suspension's intervals read derived quantities of the design: the
+    default (auto) takes block derivatives through the cut, expanded too, and IPOPT takes
+    CasADi's own iterations to its optimum."""
     nlp = TranscribedNLP(
         suspension_problem(SuspensionConfig(tf=0.1, rate_hz=100, hold=5)),
         "trapezoidal",
         lift_designs=False,
     )
-    with pytest.raises(Unsupported, match="not linear in the NLP variables"):
-        BlockDerivatives(nlp.w, nlp.P, nlp.f_obj, nlp.g, nlp.sites)
-    with pytest.raises(ProblemError, match="solver.derivatives: blocks: .*lift_designs"):
-        Solver(nlp, {"derivatives": "blocks"}).function()
-    # the default, auto, takes CasADi's own derivatives and says why; lifted, the blocks
-    auto = Solver(nlp, {"print_level": 0, "print_time": False})
-    sol = auto.solve()
-    assert sol.success and sol.stats["derivatives"].startswith("casadi (auto: the inputs of")
-    lifted = TranscribedNLP(nlp.problem, "trapezoidal", lift_designs=True)
-    sol_lifted = Solver(lifted, {"print_level": 0, "print_time": False}).solve()
-    assert sol_lifted.stats["derivatives"] == "blocks (virtual machine)"
-    assert sol_lifted.objective == pytest.approx(sol.objective, rel=1e-7)
+    quiet = {"print_level": 0, "print_time": False}
+    ref = Solver(nlp, {**quiet, "derivatives": "casadi"}, expand=expand).solve()
+    sol = Solver(nlp, quiet, expand=expand).solve()
+    how = "blocks (virtual machine, expanded)" if expand else "blocks (virtual machine)"
+    assert ref.stats["derivatives"] == "casadi" and sol.stats["derivatives"] == how
+    assert ref.success and sol.success
+    assert sol.iterations == ref.iterations
+    assert sol.objective == pytest.approx(ref.objective, rel=1e-9)
 
 
 def test_a_wrong_derivatives_option_is_exit_2_naming_the_key(capsys):
