@@ -138,8 +138,7 @@ class BlockDerivatives:
         self._Yall = ca.vertcat(*[ca.vec(Y) for Y in self._Y])
         nlp_vars = ca.vertcat(w, self.z)
         actives = [
-            tuple(a.numel() > 0 and ca.depends_on(a, nlp_vars) for a in s.args)
-            for s in self.sites
+            tuple(a.numel() > 0 and ca.depends_on(a, nlp_vars) for a in s.args) for s in self.sites
         ]
         self._V = [_columns(s, act) for s, act in zip(self.sites, actives)]
         self._Q = [_columns(s, [not x for x in act]) for s, act in zip(self.sites, actives)]
@@ -225,9 +224,7 @@ class BlockDerivatives:
         J = ca.jacobian(g, w)
         Gy = ca.jacobian(g, Yall)
         blocks, lefts, start = [], [], 0
-        for s, V, Q, Y, (jf, _, _, _) in zip(
-            self.sites, self._V, self._Q, self._Y, self._blocks
-        ):
+        for s, V, Q, Y, (jf, _, _, _) in zip(self.sites, self._V, self._Q, self._Y, self._blocks):
             size = Y.numel()
             blocks.append((jf.map(s.n)(V, Q), jf.sparsity_out(0), s.n))
             lefts.append(Gy[:, start : start + size])
@@ -300,9 +297,7 @@ class BlockDerivatives:
             # quadratures); their second derivatives through the glue are not formed here
             raise Unsupported("the objective or constraints are nonlinear in the block outputs")
         blocks, grads, start = [], [], 0
-        for s, V, Q, (_, hf, _, ny), Y in zip(
-            self.sites, self._V, self._Q, self._blocks, self._Y
-        ):
+        for s, V, Q, (_, hf, _, ny), Y in zip(self.sites, self._V, self._Q, self._blocks, self._Y):
             size = Y.numel()
             M = ca.reshape(mu[start : start + size], ny, s.n)
             start += size
