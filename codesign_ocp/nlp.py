@@ -30,16 +30,12 @@ from .transcription import Transcription, make_transcription
 from .transcription.controls import ControlGrid, Weights, weights_matrix
 from .transcription.points import PointLayout, point_layout
 
-#: lift_designs="auto" lifts the designs of an NLP its solver expands into one SX graph from
-#: this many intervals (all scenarios) on: below it the SX set-up of the unlifted NLP (its dense
-#: design rows' colouring) is cheaper than that of the lifted one, whose every block computes
-#: the derived quantities (short.yaml, 2 x 200: 0.6 s against 1.6 s; thesis.yaml's Radau-3 at
-#: 2 x 1000: 25 s against 13 s). Not expanded, a lifted NLP gets block derivatives and pays at
-#: every size measured (the suspension at 2 x 100 to 2 x 1000: 0.41 against 0.58 s up to 9.9
-#: against 14.7 s); auto lifts it from `LIFT_MIN_INTERVALS_UNEXPANDED`, where the gain is
-#: seconds, and keeps the small NLPs of examples and notebooks free of copies.
-LIFT_MIN_INTERVALS = 8000
-LIFT_MIN_INTERVALS_UNEXPANDED = 1000
+#: lift_designs="auto" does not lift. Block derivatives chain the unlifted NLP's derived
+#: quantities through the design (`derivatives.BlockDerivatives`): no colouring of dense design
+#: rows, fewer Hessian nonzeros than the copies' (the suspension at 2 x 8000: 414 k against
+#: 982 k), and the unlifted solve was the faster one at every size measured (2 x 100 to
+#: 2 x 2000, expanded or not; built at 2 x 8000 in 3.5 s against 4.9 s). `true` still lifts.
+LIFT_AUTO = False
 
 
 def _vals(vs: list[Variable], attr: str) -> np.ndarray:
@@ -180,11 +176,7 @@ class TranscribedNLP:
         path_at_interior: bool = False,
         lift_designs: bool | str = "auto",
         lift_block: int = 1,
-        solver_expand: bool = False,
     ) -> None:
-        """`solver_expand`: whether the solver will expand this NLP into one SX graph (the
-        YAML's `solver.expand`): `lift_designs: auto` lifts from `LIFT_MIN_INTERVALS`
-        intervals if it will, else from `LIFT_MIN_INTERVALS_UNEXPANDED`."""
         t_start = time.perf_counter()
         problem.validate()
         self.problem = problem
@@ -208,10 +200,8 @@ class TranscribedNLP:
         self.u_scale = _vals(self.controls, "scale")
         self.d_scale = _vals(self.designs, "scale")
         self._build_functions()
-        total = sum(sc.N for sc in problem.scenarios)
-        auto = total >= (LIFT_MIN_INTERVALS if solver_expand else LIFT_MIN_INTERVALS_UNEXPANDED)
         self.lift = bool(self.copied.any()) and (
-            lift_designs is True or (lift_designs == "auto" and auto)
+            lift_designs is True or (lift_designs == "auto" and LIFT_AUTO)
         )
         # the interval and algebraic Functions as the point calls see them, once for all
         # scenarios (block derivatives differentiate each distinct Function once)

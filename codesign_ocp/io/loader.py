@@ -313,8 +313,7 @@ def load_problem(path: str | Path, overrides: Sequence[str] = ()) -> ProblemSpec
         path=path,
         config=config,
         problem=problem,
-        # `lift_designs: auto` decides by whether the solver expands the NLP
-        transcription={**pf.transcription.model_dump(), "solver_expand": pf.solver.expand},
+        transcription=pf.transcription.model_dump(),
         solver_options={
             **pf.solver.ipopt,
             "expand": pf.solver.expand,

@@ -64,20 +64,18 @@ def test_lifting_removes_the_dense_design_rows():
     assert densest_row(True) == densest_row(True, 400) < 50
 
 
-def test_auto_lifts_an_expanded_nlp_from_eight_thousand_intervals_else_always():
-    expanded = {"solver_expand": True}
-    assert not TranscribedNLP(small_suspension(4000), "trapezoidal", **expanded).lift  # 2 x 2000
-    assert TranscribedNLP(small_suspension(8000), "trapezoidal", **expanded).lift  # 2 x 4000
-    # not expanded: from 1000 intervals
-    assert TranscribedNLP(small_suspension(1000), "trapezoidal").lift  # 2 x 500
-    assert not TranscribedNLP(small_suspension(998), "trapezoidal").lift  # 2 x 499
-    assert not TranscribedNLP(small_suspension(1000), "trapezoidal", lift_designs=False).lift
+def test_auto_does_not_lift_and_true_does():
+    """Block derivatives chain the unlifted NLP's derived quantities, so `auto` keeps the
+    NLP unlifted at any size, expanded or not (nlp.LIFT_AUTO: unlifted was faster at every
+    size measured); `true` lifts."""
+    assert not TranscribedNLP(small_suspension(8000), "trapezoidal").lift  # 2 x 4000
+    assert TranscribedNLP(small_suspension(100), "trapezoidal", lift_designs=True).lift
+    for overrides in ([], ["solver.expand=false"], ["parameters.rate_hz=2000"]):
+        assert not TranscribedNLP(**_spec_nlp_args(SHORT, overrides)).lift
+    lifted = TranscribedNLP(**_spec_nlp_args(SHORT, ["transcription.lift_designs=true"]))
+    assert lifted.lift
     # nothing to copy: no design in the point functions
-    assert not TranscribedNLP(examples.cart_pole(N=2000), "trapezoidal").lift
-    # a problem file's solver.expand reaches the decision (short.yaml: 2 x 200 at 200 Hz)
-    fast = ["parameters.rate_hz=500"]
-    assert not TranscribedNLP(**_spec_nlp_args(SHORT, fast)).lift  # short.yaml expands
-    assert TranscribedNLP(**_spec_nlp_args(SHORT, [*fast, "solver.expand=false"])).lift
+    assert not TranscribedNLP(examples.cart_pole(N=20), "trapezoidal", lift_designs=True).lift
 
 
 def _spec_nlp_args(path, overrides):

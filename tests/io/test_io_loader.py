@@ -48,9 +48,8 @@ def test_defaults_are_filled_in(tmp_path):
         "degree": 3,
         "lift_designs": "auto",
         "lift_block": 1,
-        "solver_expand": True,  # solver.expand, for lift_designs: auto
     }
-    assert {**c["transcription"], "solver_expand": True} == spec.transcription
+    assert c["transcription"] == spec.transcription
     assert spec.solver_options == {"tol": 1e-8, "max_iter": 3000, "expand": True}
     assert spec.strategy == "simultaneous" and spec.strategy_options == {}
     assert c["states"]["x"] == {"lb": None, "ub": None, "init": None, "scale": None, "unit": ""}
