@@ -103,7 +103,9 @@ model:
         waypoints: [[10, 0, 20], [30, 15, 45], [40, -10, 55], [20, 5, 30], [35, 0, 50],
                     [15, 0, 20]]
 # lift_designs: a copy of the station design per interval, tied to it (no dense design rows in
-# the Hessian; block derivatives need it: the intervals read ks(xsmax), a derived quantity)
+# the Hessian). Block derivatives no longer need it (the intervals' derived ks(xsmax) is chained
+# through the design): ground.yaml unlifted took 57.7 s in all against 56.2 s lifted, the same
+# optimum, so the file keeps it
 transcription: {scheme: radau, degree: 3, lift_designs: true}
 solver:
   expand: false

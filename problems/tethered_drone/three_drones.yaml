@@ -115,9 +115,9 @@ model:
           - waypoints: [[-35, 0, 35], [-55, 25, 70], [-50, 0, 85], [-35, 15, 45],    # [R]
                         [-40, 35, 80], [-35, 0, 35]]
 # lift_designs: a copy of the station design per interval, tied to it: the Hessian has no
-# dense design rows, whose colouring dominated IPOPT's set-up of the chain (two drones, N =
-# 300: set-up 35.3 s unlifted, 6.9 s lifted, 43 844 -> 45 644 variables; quiet machine).
-# `auto` lifts from 8000 intervals only
+# dense design rows, whose colouring dominated IPOPT's set-up of the chain with CasADi's
+# derivatives (two drones, N = 300: set-up 35.3 s unlifted, 6.9 s lifted, 43 844 -> 45 644
+# variables; quiet machine). `auto` does not lift (block derivatives need no colouring)
 transcription: {scheme: radau, degree: 3, lift_designs: true}
 solver:
   expand: false

@@ -120,9 +120,9 @@ model:
           - waypoints: [[-10, 5, 30], [-25, 25, 60], [-30, 10, 80], [-15, 20, 40],
                         [-20, 30, 70], [-10, 5, 30]]
 # lift_designs: a copy of the station design per interval, tied to it: the Hessian has no
-# dense design rows, whose colouring dominated IPOPT's set-up of the chain (two drones, N =
-# 300: set-up 35.3 s unlifted, 6.9 s lifted, 43 844 -> 45 644 variables; quiet machine).
-# `auto` lifts from 8000 intervals only
+# dense design rows, whose colouring dominated IPOPT's set-up of the chain with CasADi's
+# derivatives (two drones, N = 300: set-up 35.3 s unlifted, 6.9 s lifted, 43 844 -> 45 644
+# variables; quiet machine). `auto` does not lift (block derivatives need no colouring)
 transcription: {scheme: radau, degree: 3, lift_designs: true}
 solver:
   expand: false
