@@ -6,8 +6,9 @@ side-by-side (the naive build writes the same defects one interval at a time wit
 and the mapped Radau-3 build as well. Part `lifting`: the suspension's two roads (7 design
 variables, 8 derived quantities) at 2 x N intervals (N = rate_hz, 1 s), trapezoidal as
 thesis.yaml, MX evaluation: build with the designs lifted (copies per interval tied by links,
-a Hessian without dense design rows) and without (up to --unlifted-max), and the solves of
-both where --solve-max allows: same optimum. Build time = NLP assembly + nlpsol set-up (SX
+a Hessian without dense design rows) and unlifted (the default), both with block derivatives,
+and unlifted with CasADi's derivatives (up to --unlifted-max), with the solves where
+--solve-max allows: same optimum. Build time = NLP assembly + nlpsol set-up (SX
 expansion included where expanded); solve time = IPOPT's own wall time. Writes
 benchmarks/results/transcription.json (each part keeps the other's last results).
 
@@ -108,10 +109,12 @@ def naive(N: int) -> dict:
     }
 
 
-def suspension(N: int, lift: bool, solve: bool, expand: bool = False) -> dict:
+def suspension(
+    N: int, lift: bool, solve: bool, expand: bool = False, derivatives: str = "blocks"
+) -> dict:
     """The suspension's NLP at 2 x N intervals: build (assembly + IPOPT set-up), solve.
-    Lifted, its derivatives are formed block by block (`solver.derivatives: blocks`, which
-    needs the lifting); unlifted, by CasADi."""
+    `derivatives`: `blocks` (formed block by block; unlifted, the derived quantities are
+    chained through the design) or `casadi` (CasADi's AD of the NLP)."""
     from codesign_ocp.models.suspension_problem import SuspensionConfig, build_problem
 
     t = time.perf_counter()
@@ -119,7 +122,6 @@ def suspension(N: int, lift: bool, solve: bool, expand: bool = False) -> dict:
         build_problem(SuspensionConfig(rate_hz=N)), "trapezoidal", lift_designs=lift
     )
     t_assemble = time.perf_counter() - t
-    derivatives = "blocks" if lift else "casadi"
     solver = Solver(nlp, {"tol": 1e-8, "derivatives": derivatives}, expand=expand)
     t = time.perf_counter()
     solver.function()
@@ -133,6 +135,7 @@ def suspension(N: int, lift: bool, solve: bool, expand: bool = False) -> dict:
         "build_s": t_assemble + t_setup,
         "assemble_s": t_assemble,
         "setup_s": t_setup,
+        "ipopt_nonzeros": nlp.ipopt_nonzeros,
         **nlp.sizes(),
     }
     if solve:
@@ -147,16 +150,27 @@ def suspension(N: int, lift: bool, solve: bool, expand: bool = False) -> dict:
     return row
 
 
+#: the lifting part's configurations: (name, lifted, derivatives); the last one only up to
+#: --unlifted-max (CasADi's colouring of the dense design rows grows faster than N)
+LIFTING_KINDS = (
+    ("lifted", True, "blocks"),
+    ("unlifted", False, "blocks"),
+    ("unlifted_casadi", False, "casadi"),
+)
+
+
 def lifting_part(args) -> dict:
     out: dict = {
-        "problem": "suspension (2 roads, trapezoidal, MX; lifted: block derivatives)",
+        "problem": "suspension (2 roads, trapezoidal, MX): lifted and unlifted with block "
+        "derivatives (unlifted: `lift_designs: auto`, the toolkit's default), unlifted with "
+        "CasADi's",
         "rows": [],
     }
     for N in args.lift_sizes:
-        for lift in (True, False):
-            if not lift and N > args.unlifted_max:
+        for kind, lift, derivatives in LIFTING_KINDS:
+            if derivatives == "casadi" and N > args.unlifted_max:
                 continue
-            r = suspension(N, lift, solve=N <= args.solve_max)
+            r = {"kind": kind, **suspension(N, lift, N <= args.solve_max, False, derivatives)}
             out["rows"].append(r)
             extra = (
                 f"  solve {r['solve_s']:7.2f} s ({r['iterations']} it.)  J={r['objective']:.8f}"
@@ -164,33 +178,31 @@ def lifting_part(args) -> dict:
                 else ""
             )
             print(
-                f"suspension 2x{N:5d} lifted={lift!s:5s} build {r['build_s']:7.2f} s "
+                f"suspension 2x{N:5d} {kind:16s} build {r['build_s']:7.2f} s "
                 f"(set-up {r['setup_s']:6.2f} s){extra}",
                 flush=True,
             )
-    lifted = [r for r in out["rows"] if r["lifted"]]
-    unlifted = [r for r in out["rows"] if not r["lifted"]]
-    out["build_exponent_lifted"] = growth_exponent(lifted, "build_s")
-    out["build_exponent_unlifted"] = growth_exponent(unlifted, "build_s") if unlifted else None
-    both = {r["N"]: r for r in unlifted if "objective" in r}
+    by_kind = {k: [r for r in out["rows"] if r["kind"] == k] for k, _, _ in LIFTING_KINDS}
+    out["build_exponent"] = {k: growth_exponent(rs, "build_s") for k, rs in by_kind.items()}
+    ref = {r["N"]: r for r in by_kind["unlifted_casadi"] if "objective" in r}
     out["same_optimum"] = {
-        str(r["N"]): {
-            "lifted": r["objective"],
-            "unlifted": both[r["N"]]["objective"],
-            "relative_difference": (r["objective"] - both[r["N"]]["objective"])
-            / abs(both[r["N"]]["objective"]),
+        f"{r['kind']} {r['N']}": {
+            "objective": r["objective"],
+            "unlifted_casadi": ref[r["N"]]["objective"],
+            "relative_difference": (r["objective"] - ref[r["N"]]["objective"])
+            / abs(ref[r["N"]]["objective"]),
         }
-        for r in lifted
-        if r["N"] in both and "objective" in r
+        for r in out["rows"]
+        if r["kind"] != "unlifted_casadi" and r["N"] in ref and "objective" in r
     }
-    big = max(lifted, key=lambda r: r["N"])
-    out["targets"] = {
-        "build_at_2x8000_max_s": 5.0,
-        "build_at_largest_s": big["build_s"],
-        "largest_N": big["N"],
-        "build_exponent_max": 1.1,
-        "build_exponent": out["build_exponent_lifted"],
-    }
+    out["targets"] = {"build_at_2x8000_max_s": 5.0, "build_exponent_max": 1.1}
+    for kind in ("unlifted", "lifted"):
+        big = max(by_kind[kind], key=lambda r: r["N"])
+        out["targets"][kind] = {
+            "build_at_largest_s": big["build_s"],
+            "largest_N": big["N"],
+            "build_exponent": out["build_exponent"][kind],
+        }
     return out
 
 

@@ -33,8 +33,9 @@ from .transcription.points import PointLayout, point_layout
 #: lift_designs="auto" does not lift. Block derivatives chain the unlifted NLP's derived
 #: quantities through the design (`derivatives.BlockDerivatives`): no colouring of dense design
 #: rows, fewer Hessian nonzeros than the copies' (the suspension at 2 x 8000: 414 k against
-#: 982 k), and the unlifted solve was the faster one at every size measured (2 x 100 to
-#: 2 x 2000, expanded or not; built at 2 x 8000 in 3.5 s against 4.9 s). `true` still lifts.
+#: 982 k), and the unlifted NLP was as fast or faster at every size measured
+#: (benchmarks/transcription.py --part lifting: 2 x 500 to 2 x 2000 solved, built at 2 x 8000
+#: in 3.6 s against 5.4 s). `true` still lifts.
 LIFT_AUTO = False
 
 
