@@ -113,9 +113,8 @@ class BlockDerivatives:
     ) -> None:
         if not sites:
             raise Unsupported("no mapped model Functions")
-        self.w, self.p = w, p
+        self.w, self.p, self._nw = w, p, w.numel()
         self._cut_inputs(list(sites))
-        nw = w.numel()
         outs, hats, self._Y = [], [], []
         for s in self.sites:
             F = s.function
@@ -150,7 +149,6 @@ class BlockDerivatives:
                     f"the inputs of {s.function.name()} are not linear in the NLP variables"
                 )
             self._JV.append(JV)
-        self._nw = nw
         made: dict[int, tuple] = {}
         for s, act in zip(self.sites, actives):
             key = (id(s.function), act)
@@ -168,41 +166,28 @@ class BlockDerivatives:
 
     def _cut_inputs(self, sites: list[Site]) -> None:
         """`self.sites`: `sites` with every input that is not linear in w replaced by a part
-        of the symbol `self.z` (one part per distinct input expression); `self.a`: what z
-        stands for, as an expression of (w, p)."""
+        of the symbol `self.z`, one part per distinct input expression (a scenario's derived
+        quantities, read by its interval and path Functions, are cut once); `self.a`: what z
+        stands for, in (w, p)."""
         w = self.w
-        parts: list[ca.MX] = []
-        seen: dict[int, ca.MX] = {}
-        pending: list[tuple[ca.MX, int, int]] = []  # (expression, start in z, size)
-        new_args: list[list] = []
+        cuts: dict[int, tuple[ca.MX, int]] = {}  # the input's node -> (input, start in z)
         n = 0
         for s in sites:
-            args = []
             for a in s.args:
-                if a.numel() == 0 or not ca.depends_on(ca.jacobian(ca.vec(a), w), w):
-                    args.append(a)
-                    continue
-                key = hash(a)
-                if key not in seen:
-                    seen[key] = a
-                    pending.append((a, n, a.numel()))
+                nonlinear = a.numel() > 0 and ca.depends_on(ca.jacobian(ca.vec(a), w), w)
+                if nonlinear and hash(a) not in cuts:  # hash: the MX node's address
+                    cuts[hash(a)] = (a, n)
                     n += a.numel()
-                args.append(key)
-            new_args.append(args)
         self.z = ca.MX.sym("z_cut", n)
-        starts = {hash(a): (start, size, a.shape) for a, start, size in pending}
-        for a, _, _ in pending:
-            parts.append(ca.vec(a))
-        self.a = ca.vertcat(*parts) if parts else ca.MX(0, 1)
-        self.sites = []
-        for s, args in zip(sites, new_args):
-            cut = []
-            for a in args:
-                if isinstance(a, int):
-                    start, size, shape = starts[a]
-                    a = ca.reshape(self.z[start : start + size], *shape)
-                cut.append(a)
-            self.sites.append(Site(s.function, s.n, cut, s.outs))
+        self.a = ca.vertcat(*[ca.vec(a) for a, _ in cuts.values()]) if cuts else ca.MX(0, 1)
+
+        def cut(a: ca.MX) -> ca.MX:
+            if hash(a) not in cuts:
+                return a
+            _, start = cuts[hash(a)]
+            return ca.reshape(self.z[start : start + a.numel()], *a.shape)
+
+        self.sites = [Site(s.function, s.n, [cut(a) for a in s.args], s.outs) for s in sites]
 
     def _back(self, exprs: list[ca.MX]) -> list[ca.MX]:
         """Expressions of the glue's output symbols and of z as expressions of (w, p)."""
