@@ -138,9 +138,13 @@ LINEAR_SOLVER_DEFAULTS = {
     # SPRAL's defaults (ordering and scaling from a matching of the values) redo the analysis
     # at every factorization: on ground.yaml's NLP (23 725 variables, 9 iterations) 5.4 s of
     # symbolic and 7.8 s of numeric factorization in IPOPT's 15.3 s. A METIS ordering (of the
-    # pattern: analysed once) with the auction scaling: 0.35 s and 4.0 s, 6.3 s in all, the
-    # same iterations (benchmarks/drone.py; none instead of auction: 6.1 s)
-    "spral": {"ipopt.spral_order": "metis", "ipopt.spral_scaling": "auction"},
+    # pattern: analysed once) without scaling: 6.1 s in all, the same iterations
+    # (benchmarks/drone.py). The value-based scalings stall far from a solution: ground.yaml's
+    # NLP from the file's own guess took over 15 min for its second iteration with the auction
+    # scaling and over 4 min for three with matching; unscaled, three took 3.3 s (MUMPS 2.6 s)
+    # and later iterations about 0.7 s each. From the design search's start, the co-design
+    # takes the same 45 iterations and time either way (56 s)
+    "spral": {"ipopt.spral_order": "metis", "ipopt.spral_scaling": "none"},
 }
 
 
