@@ -141,14 +141,12 @@ class BlockDerivatives:
         ]
         self._V = [_columns(s, act) for s, act in zip(self.sites, actives)]
         self._Q = [_columns(s, [not x for x in act]) for s, act in zip(self.sites, actives)]
-        self._JV = []
-        for s, V in zip(self.sites, self._V):
-            JV = ca.horzcat(ca.jacobian(ca.vec(V), w), ca.jacobian(ca.vec(V), self.z))
-            if ca.depends_on(JV, w) or ca.depends_on(JV, self.z):
-                raise Unsupported(
-                    f"the inputs of {s.function.name()} are not linear in the NLP variables"
-                )
-            self._JV.append(JV)
+        # dV/d(w, z): constant, the inputs not linear in w being cut (`_cut_inputs`)
+        self._JV = [
+            ca.horzcat(ca.jacobian(ca.vec(V), w), ca.jacobian(ca.vec(V), self.z)) for V in self._V
+        ]
+        self._JVT = [JV.T for JV in self._JV]
+        self._constants: dict[int, tuple[ca.MX, sp.csc_matrix | None]] = {}
         made: dict[int, tuple] = {}
         for s, act in zip(self.sites, actives):
             key = (id(s.function), act)
@@ -173,11 +171,15 @@ class BlockDerivatives:
         cuts: dict[int, tuple[ca.MX, int]] = {}  # the input's node -> (input, start in z)
         n = 0
         for s in sites:
-            for a in s.args:
-                nonlinear = a.numel() > 0 and ca.depends_on(ca.jacobian(ca.vec(a), w), w)
-                if nonlinear and hash(a) not in cuts:  # hash: the MX node's address
+            # one Jacobian per site (an MX Jacobian costs mostly its pass over the graph)
+            new = [a for a in s.args if a.numel() and hash(a) not in cuts and ca.depends_on(a, w)]
+            J = ca.jacobian(ca.vertcat(*[ca.vec(a) for a in new]), w) if new else None
+            row = 0
+            for a in new:  # hash: the MX node's address
+                if hash(a) not in cuts and ca.depends_on(J[row : row + a.numel(), :], w):
                     cuts[hash(a)] = (a, n)
                     n += a.numel()
+                row += a.numel()
         self.z = ca.MX.sym("z_cut", n)
         self.a = ca.vertcat(*[ca.vec(a) for a, _ in cuts.values()]) if cuts else ca.MX(0, 1)
 
@@ -222,11 +224,15 @@ class BlockDerivatives:
         return ca.Function("block_jac_g", [w, self.p], [g_val, J], ["x", "p"], ["g", "jac_g_x"])
 
     def _constant(self, e: ca.MX) -> sp.csc_matrix | None:
-        """`e` as a constant sparse matrix, or None when it depends on w or p."""
-        if ca.depends_on(e, self.w) or ca.depends_on(e, self.p):
-            return None
-        val = ca.Function("constant", [self.w, self.p], [e])(0, 0)
-        return _to_scipy(ca.DM(val))
+        """`e` as a constant sparse matrix, or None when it depends on w or p (once per node:
+        the Jacobian and the Hessian assemble over the same factors)."""
+        key = hash(e)
+        if key not in self._constants:
+            value = None
+            if not (ca.depends_on(e, self.w) or ca.depends_on(e, self.p)):
+                value = _to_scipy(ca.DM(ca.Function("constant", [self.w, self.p], [e])(0, 0)))
+            self._constants[key] = (e, value)  # e kept: its node's address is the key
+        return self._constants[key][1]
 
     def _assemble(self, glue: ca.MX, blocks: list, lefts: list, rights: list, upper: bool):
         """glue + sum over sites of left_c blkdiag(B_c) right_c (its upper triangle if
@@ -289,16 +295,14 @@ class BlockDerivatives:
             Hb, Gb = hf.map(s.n)(V, Q, M)
             blocks.append((Hb, hf.sparsity_out(0), s.n))
             grads.append(ca.vec(Gb))
-        H = self._assemble(
-            self._padded(H, True), blocks, [JV.T for JV in self._JV], self._JV, upper=True
-        )
+        H = self._assemble(self._padded(H, True), blocks, self._JVT, self._JV, upper=True)
         if self.z.numel():
             # nu = dL/dz: the blocks' gradients in their inputs, through the inputs' selection
             nu = 0
             for JV, G in zip(self._JV, grads):
-                Jz = JV[:, self._nw :]
-                c = self._constant(Jz)
-                nu = nu + ca.mtimes(_to_dm(c.T) if c is not None else Jz.T, G)
+                c = self._constant(JV)
+                Jz_T = _to_dm(c[:, self._nw :].T) if c is not None else JV[:, self._nw :].T
+                nu = nu + ca.mtimes(Jz_T, G)
             H = self._through_cut(H, nu)
         (H,) = self._back([H])
         return ca.Function(
