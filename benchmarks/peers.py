@@ -205,9 +205,10 @@ def suspension_spec(overrides: list[str], scheme: str, degree: int):
     return spec, {**spec.transcription, "scheme": scheme, "degree": degree}
 
 
-#: the toolkit's own options that pay on the suspension's Radau-3 NLP at the full horizon: the
-#: design lifted (no dense design rows in the Hessian: build 25 s -> 0.9 s) and the derivatives
-#: formed block by block (docs/architecture.md); the same IPOPT iterations (48 against 49)
+#: the toolkit's second configuration of the suspension's Radau-3 NLP at the full horizon: the
+#: design lifted (no dense design rows in the Hessian) with block derivatives, not expanded
+#: (build about 1 s against 5.9 s for the file's expanded, unlifted NLP; 48 IPOPT iterations
+#: against 49)
 SUSPENSION_LIFTED = ("transcription.lift_designs=true", "solver.derivatives=blocks")
 
 

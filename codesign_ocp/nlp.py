@@ -30,14 +30,6 @@ from .transcription import Transcription, make_transcription
 from .transcription.controls import ControlGrid, Weights, weights_matrix
 from .transcription.points import PointLayout, point_layout
 
-#: lift_designs="auto" does not lift. Block derivatives chain the unlifted NLP's derived
-#: quantities through the design (`derivatives.BlockDerivatives`): no colouring of dense design
-#: rows, fewer Hessian nonzeros than the copies' (the suspension at 2 x 8000: 414 k against
-#: 982 k), and the unlifted NLP was as fast or faster at every size measured
-#: (benchmarks/transcription.py --part lifting: 2 x 500 to 2 x 2000 solved, built at 2 x 8000
-#: in 3.6 s against 5.4 s). `true` still lifts.
-LIFT_AUTO = False
-
 
 def _vals(vs: list[Variable], attr: str) -> np.ndarray:
     return np.array([getattr(v, attr) for v in vs], dtype=float)
@@ -201,9 +193,13 @@ class TranscribedNLP:
         self.u_scale = _vals(self.controls, "scale")
         self.d_scale = _vals(self.designs, "scale")
         self._build_functions()
-        self.lift = bool(self.copied.any()) and (
-            lift_designs is True or (lift_designs == "auto" and LIFT_AUTO)
-        )
+        # lift_designs "auto" does not lift. Block derivatives chain the unlifted NLP's derived
+        # quantities through the design (`derivatives.BlockDerivatives`): no colouring of dense
+        # design rows, fewer Hessian nonzeros than the copies' (the suspension at 2 x 8000:
+        # 414 k against 982 k), and the unlifted NLP was as fast or faster at every size
+        # measured (benchmarks/transcription.py --part lifting: 2 x 500 to 2 x 2000 solved,
+        # built at 2 x 8000 in 3.6 s against 5.4 s)
+        self.lift = lift_designs is True and bool(self.copied.any())
         # the interval and algebraic Functions as the point calls see them, once for all
         # scenarios (block derivatives differentiate each distinct Function once)
         self._interval_at = self._reading_copies(self.interval)

@@ -340,7 +340,7 @@ def _lift(value: Any) -> bool | str:
 
 class TranscriptionSpec(_Model):
     """The collocation scheme; `lift_designs`: copy the design to blocks of `lift_block`
-    intervals (a banded Hessian, more variables; auto: not lifted, see `nlp.LIFT_AUTO`)."""
+    intervals (a banded Hessian, more variables; auto: not lifted, see `TranscribedNLP`)."""
 
     scheme: Scheme = "radau"
     degree: Degree = 3

@@ -48,24 +48,24 @@ Trajectories = dict[str, dict[str, Any]]
 
 
 @functools.cache
-def _versions() -> tuple[tuple[str, str], ...]:
+def _versions() -> dict[str, str]:
     import casadi
 
     try:
         own = metadata.version("codesign_ocp")
     except metadata.PackageNotFoundError:
         own = "unknown"
-    return (
-        ("codesign_ocp", own),
-        ("casadi", casadi.__version__),
-        ("numpy", np.__version__),
-        ("python", platform.python_version()),
-    )
+    return {
+        "codesign_ocp": own,
+        "casadi": casadi.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+    }
 
 
 def versions() -> dict[str, str]:
     """Versions of codesign_ocp, CasADi, NumPy and Python (looked up once per process: the
-    package metadata took 2.4 ms, 1 % of a study point's reused solve)."""
+    package metadata took 2.4 ms, 1 % of a study point's reused solve; a copy each call)."""
     return dict(_versions())
 
 

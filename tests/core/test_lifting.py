@@ -66,7 +66,7 @@ def test_lifting_removes_the_dense_design_rows():
 
 def test_auto_does_not_lift_and_true_does():
     """Block derivatives chain the unlifted NLP's derived quantities, so `auto` keeps the
-    NLP unlifted at any size, expanded or not (nlp.LIFT_AUTO: unlifted was faster at every
+    NLP unlifted at any size, expanded or not (unlifted was as fast or faster at every
     size measured); `true` lifts."""
     assert not TranscribedNLP(small_suspension(8000), "trapezoidal").lift  # 2 x 4000
     assert TranscribedNLP(small_suspension(100), "trapezoidal", lift_designs=True).lift
