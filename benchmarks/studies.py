@@ -49,6 +49,9 @@ SHORT = ROOT / "problems" / "suspension" / "short.yaml"
 ACTUATOR = ROOT / "problems" / "benchmarks" / "actuator_sizing.yaml"
 RESULTS = ROOT / "benchmarks" / "results" / "studies.json"
 KEY = "model.options.roads.1.speed"
+#: its model component: the workers import it as they start, as this process has before the
+#: serial runs (the sweep CLI passes the file's own)
+MODEL = "suspension"
 
 #: keys whose effect on the NLP's structure is recorded (file, override)
 KEYS = [
@@ -167,7 +170,7 @@ def main() -> None:
         print("serial, set-up reused:", result["serial_reused"]["wall_s"], load())
         for w in (2, 1):
             t = time.perf_counter()
-            with Engine.start(workers=w) as eng:
+            with Engine.start(workers=w, models=[MODEL]) as eng:
                 start_s = time.perf_counter() - t
                 r = run(eng, tmp / f"engine_{w}", n, reuse=True)
             r["cluster_start_s"] = start_s
@@ -178,7 +181,7 @@ def main() -> None:
         for _ in range(args.repeat - 1):
             worker.CACHE = worker.SetupCache()
             walls["serial_reused"].append(run(local, tmp / "serial_again", n, True)["wall_s"])
-            with Engine.start(workers=2) as eng:
+            with Engine.start(workers=2, models=[MODEL]) as eng:
                 walls["engine_2"].append(run(eng, tmp / "engine_again", n, True)["wall_s"])
             print("repeat:", walls["serial_reused"][-1], walls["engine_2"][-1], load())
     finally:

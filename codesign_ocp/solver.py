@@ -129,7 +129,15 @@ DEFAULT_IPOPT = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": False,
+    # CasADi's nlp_grad (the Lagrangian's gradient in x and p, for lam_p and a recomputed
+    # lam_x after the solve) is an SX graph of its own when expanded: 0.11 of short.yaml's
+    # 0.18 s nlpsol set-up (`benchmarks/studies.py`). Nothing here reads lam_p (NaN without
+    # it); lam_x is IPOPT's own bound multipliers, as with CasADi's defaults
+    "no_nlp_grad": True,
+    "calc_lam_p": False,
 }
+#: nlpsol options that need nlp_grad: given true, it is built (no_nlp_grad dropped)
+NEED_NLP_GRAD = ("calc_lam_p", "calc_lam_x", "calc_f", "calc_g")
 
 
 #: defaults of one linear solver, given only where it solves (an IPOPT built without SPRAL, as
@@ -164,7 +172,8 @@ def _prefixed(options: Mapping[str, Any] | None) -> dict:
         "error_on_fail",
         "iteration_callback_step",
         "bound_consistency",
-        "calc_lam_p",
+        "no_nlp_grad",
+        *NEED_NLP_GRAD,
         "verbose",
     }
     return {
@@ -179,7 +188,10 @@ def ipopt_options(options: Mapping[str, Any] | None) -> dict:
     linear solver in use included."""
     given = _prefixed(options)
     chosen = given.get("ipopt.linear_solver", "mumps")
-    return {**DEFAULT_IPOPT, **LINEAR_SOLVER_DEFAULTS.get(chosen, {}), **given}
+    out = {**DEFAULT_IPOPT, **LINEAR_SOLVER_DEFAULTS.get(chosen, {}), **given}
+    if any(out.get(k) for k in NEED_NLP_GRAD) and "no_nlp_grad" not in given:
+        out["no_nlp_grad"] = False
+    return out
 
 
 def _name_bad_option(options: Mapping[str, Any]) -> None:

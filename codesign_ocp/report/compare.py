@@ -230,7 +230,7 @@ def _run_parallel(
     from ..nlp import TranscribedNLP
     from ..strategies.isolated import result_from_payload
     from ..studies.engine import Engine, Failure, Task
-    from ..studies.points import file_source
+    from ..studies.points import file_source, model_name
 
     source = file_source(spec.path)
     nlp = TranscribedNLP(spec.problem, **dict(spec.transcription))
@@ -264,7 +264,7 @@ def _run_parallel(
         )
         for i, run in enumerate(runs)
     ]
-    with Engine.start(workers=jobs) as engine:
+    with Engine.start(workers=jobs, models=[model_name(spec.config)]) as engine:
         engine.run(_engine_run, tasks, on_result, on_failure)
     return [oc for oc in out if oc is not None]
 

@@ -126,7 +126,7 @@ def _run(
 ) -> tuple[Outcome, Path]:
     study, out = plan()
     check_replaceable(out)  # before any process starts or anything is written
-    with Engine.start(args.workers, args.scheduler) as engine:
+    with Engine.start(args.workers, args.scheduler, models=[study.model]) as engine:
         info = engine.describe()
         outcome = execute(study, out, engine, args.quiet)
     if not args.quiet:

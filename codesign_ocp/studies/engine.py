@@ -65,16 +65,25 @@ def default_workers() -> int:
     return max(1, min(4, os.cpu_count() or 1))
 
 
-def warm_up() -> int:
-    """Import what a point needs (CasADi, the loader, the strategies) once per worker, so the
-    first point's time is its own; returns the worker's process id."""
+def warm_up(models: Sequence[str | None] = ()) -> int:
+    """Import what a point needs (CasADi, the loader, the strategies, the model components
+    `models`) once per worker, so the first point's time is its own; returns the worker's
+    process id. Only the study's own component: importing every built-in one took 0.8 s."""
+    from ..errors import ProblemError
+    from ..models import registry
     from ..strategies import STRATEGIES  # noqa: F401
     from . import worker  # noqa: F401
 
+    for name in models:
+        if name:
+            try:
+                registry.get(name)
+            except ProblemError:  # not found: the point that needs it says so
+                pass
     return os.getpid()
 
 
-def _worker_setup() -> None:
+def _worker_setup(models: Sequence[str | None]) -> None:
     """In every worker process, also one restarted after a death: Ctrl-C is for the client
     (a terminal sends it to the whole process group; the client cancels the points and closes
     the cluster, where the workers would otherwise die with a traceback each); then warm up."""
@@ -83,17 +92,19 @@ def _worker_setup() -> None:
 
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-    warm_up()
+    warm_up(models)
 
 
-def _register_setup(client: Any) -> None:
+def _register_setup(client: Any, models: Sequence[str | None]) -> None:
     from distributed.diagnostics.plugin import WorkerPlugin
+
+    names = [m for m in models if m]
 
     class StudyWorker(WorkerPlugin):
         name = "codesign-study-worker"
 
         def setup(self, worker: Any) -> None:
-            _worker_setup()
+            _worker_setup(names)
 
     client.register_plugin(StudyWorker())
 
@@ -110,8 +121,14 @@ class Engine:
         self.client, self.cluster, self.scheduler = client, cluster, scheduler
 
     @classmethod
-    def start(cls, workers: int | None = None, scheduler: str | None = None) -> Engine:
-        """A LocalCluster of `workers` processes, or a client of the scheduler at `scheduler`.
+    def start(
+        cls,
+        workers: int | None = None,
+        scheduler: str | None = None,
+        models: Sequence[str | None] = (),
+    ) -> Engine:
+        """A LocalCluster of `workers` processes, or a client of the scheduler at `scheduler`;
+        each worker imports the model components `models` as it starts.
 
         Raises InputError (one line) for a worker count below 1, a scheduler that cannot be
         reached, or one without workers.
@@ -135,7 +152,7 @@ class Engine:
                     env=dict(THREAD_ENV),
                 )
             engine = cls(Client(cluster), cluster, "local")
-            _register_setup(engine.client)
+            _register_setup(engine.client, models)
             return engine
         where = f"--scheduler {scheduler}"
         if workers is not None:
@@ -159,7 +176,7 @@ class Engine:
                 location=where,
             ) from None
         engine = cls(client, None, scheduler)
-        _register_setup(client)
+        _register_setup(client, models)
         return engine
 
     @property

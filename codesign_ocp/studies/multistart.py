@@ -23,7 +23,7 @@ from ..errors import InputError
 from .engine import Engine
 from .folder import StudyFolder
 from .plots import write_study_plots
-from .points import Point, file_source, validate_points
+from .points import Point, file_source, model_name, validate_points
 from .runner import Outcome, Study, run_study
 
 TABLE = "multistart"
@@ -151,6 +151,7 @@ def plan(
         settings,
         list(command),
         {"starts": starts, "tol": tol, "bounds": box},
+        model=model_name(config),
     )
     return study, folder
 

@@ -37,7 +37,7 @@ from ..errors import InputError
 from .engine import Engine
 from .folder import StudyFolder
 from .plots import front as front_plot
-from .points import Point, file_source, validate_points
+from .points import Point, file_source, model_name, validate_points
 from .runner import Outcome, Study, run_study
 
 TABLE = "pareto"
@@ -292,7 +292,7 @@ def plan(
     settings["plots"] = plots
     meta = {"terms": names, "method": method, "front_points": points}
     study = Study(TABLE, source, anchors, ["front.role"], settings, list(command), meta)
-    study.keep_carries = True
+    study.keep_carries, study.model = True, model_name(config)
     return study, folder
 
 
@@ -375,7 +375,14 @@ def execute(study: Study, out: Path, engine: Engine, quiet: bool = True) -> Outc
         return first
     inner = inner_points(study, anchors, first.carries)
     second_study = Study(
-        study.kind, study.source, inner, study.keys, study.settings, study.command, study.meta
+        study.kind,
+        study.source,
+        inner,
+        study.keys,
+        study.settings,
+        study.command,
+        study.meta,
+        model=study.model,
     )
     rest = run_study(second_study, folder, engine, TABLE, quiet, "pareto front", first.rows)
     rest.solved += first.solved

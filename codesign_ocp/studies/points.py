@@ -179,6 +179,12 @@ def validate_points(path: str, base: Sequence[str], points: Sequence[Point]) -> 
     return first or plain
 
 
+def model_name(config: dict) -> str | None:
+    """The model component a resolved configuration names (None: none)."""
+    model = config.get("model")
+    return model.get("name") if isinstance(model, dict) else None
+
+
 def _check_solver_options(options: dict, seen: set[str]) -> None:
     """IPOPT refuses unknown options only when a solver is made: try each distinct set once on
     a one-variable NLP (ProblemError naming the option)."""

@@ -41,6 +41,8 @@ class Study:
     meta: dict[str, Any] = field(default_factory=dict)
     #: keep what each point passes on (the pareto anchors start the inner chains)
     keep_carries: bool = False
+    #: the file's model component (imported by every worker as it starts)
+    model: str | None = None
 
 
 @dataclass

@@ -18,7 +18,7 @@ from ..errors import InputError
 from .engine import Engine
 from .folder import StudyFolder
 from .plots import write_study_plots
-from .points import Point, combine, file_source, parse_vary, validate_points
+from .points import Point, combine, file_source, model_name, parse_vary, validate_points
 from .runner import Outcome, Study, run_study
 
 TABLE = "sweep"
@@ -74,7 +74,8 @@ def plan(
         "plots": plots,
     }
     keys = list(points[0].values)
-    study = Study(TABLE, source, points, keys, settings, list(command), {"grid": not zipped})
+    meta, model = {"grid": not zipped}, model_name(config)
+    study = Study(TABLE, source, points, keys, settings, list(command), meta, model=model)
     return study, folder
 
 

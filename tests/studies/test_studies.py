@@ -272,3 +272,28 @@ def test_a_validation_record_becomes_columns() -> None:
         "validation.codesign.objective": 2.5,
         "validation.codesign.ok": True,
     }
+
+
+def _imported(name: str) -> bool:
+    import sys
+
+    return name in sys.modules
+
+
+def test_workers_import_the_study_s_model_as_they_start(tmp_path: Path) -> None:
+    """The study's model component is imported by each worker as it starts (its first point
+    would pay it: 50 ms for the suspension), the others not (0.8 s for all of them); an
+    unknown name is left to the point that needs it."""
+    from codesign_ocp.studies.engine import Engine
+
+    study, _ = sweep.plan(
+        str(Path(__file__).parents[2] / "problems/suspension/short.yaml"),
+        ["parameters.u_max=1500"],
+        out=str(tmp_path / "s"),
+    )
+    assert study.model == "suspension"
+    with Engine.start(workers=1, models=[study.model, "no_such_model"]) as eng:
+        got = eng.client.run(_imported, "codesign_ocp.models.suspension_problem")
+        assert list(got.values()) == [True]
+        got = eng.client.run(_imported, "codesign_ocp.models.tethered_drone")
+        assert list(got.values()) == [False]
