@@ -37,6 +37,16 @@ def worker_environ() -> dict:
     return env
 
 
+#: Dask settings of an embedded cluster, whose diagnostics nothing reads (no dashboard): the
+#: event loops' health check every 500 ms (was 20), no statistical profiler in the workers, the
+#: system monitor every 2 s (was 0.5). The scheduler, nannies and client share this process and
+#: the workers' two cores: its CPU during a 16-point sweep of short.yaml went from about 0.26 to
+#: 0.17 s (the tick alone to 0.19 s), the sweep's wall time about 4 % less (benchmarks/studies.py)
+LOCAL_CONFIG = {
+    "distributed.admin.tick.interval": "500ms",
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.interval": "2s",
+}
 #: seconds to reach a scheduler given by address, and to wait for its first worker
 CONNECT_TIMEOUT_S = 10.0
 
@@ -139,7 +149,7 @@ class Engine:
         if workers is not None and workers < 1:
             raise InputError(f"{workers}: expected a number of workers >= 1", location="--workers")
         if scheduler is None:
-            with dask.config.set({PRE_SPAWN: worker_environ()}):
+            with dask.config.set({PRE_SPAWN: worker_environ(), **LOCAL_CONFIG}):
                 cluster = LocalCluster(
                     n_workers=workers or default_workers(),
                     threads_per_worker=1,
@@ -151,7 +161,7 @@ class Engine:
                     silence_logs=logging.ERROR,
                     env=dict(THREAD_ENV),
                 )
-            engine = cls(Client(cluster), cluster, "local")
+                engine = cls(Client(cluster), cluster, "local")
             _register_setup(engine.client, models)
             return engine
         where = f"--scheduler {scheduler}"

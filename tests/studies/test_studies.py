@@ -280,11 +280,18 @@ def _imported(name: str) -> bool:
     return name in sys.modules
 
 
+def _setting(key: str):
+    import dask
+
+    return dask.config.get(key)
+
+
 def test_workers_import_the_study_s_model_as_they_start(tmp_path: Path) -> None:
     """The study's model component is imported by each worker as it starts (its first point
     would pay it: 50 ms for the suspension), the others not (0.8 s for all of them); an
-    unknown name is left to the point that needs it."""
-    from codesign_ocp.studies.engine import Engine
+    unknown name is left to the point that needs it. The embedded cluster's workers run with
+    its quieter diagnostics."""
+    from codesign_ocp.studies.engine import LOCAL_CONFIG, Engine
 
     study, _ = sweep.plan(
         str(Path(__file__).parents[2] / "problems/suspension/short.yaml"),
@@ -297,3 +304,5 @@ def test_workers_import_the_study_s_model_as_they_start(tmp_path: Path) -> None:
         assert list(got.values()) == [True]
         got = eng.client.run(_imported, "codesign_ocp.models.tethered_drone")
         assert list(got.values()) == [False]
+        for key, value in LOCAL_CONFIG.items():
+            assert list(eng.client.run(_setting, key).values()) == [value], key
