@@ -176,11 +176,15 @@ def _prefixed(options: Mapping[str, Any] | None) -> dict:
         *NEED_NLP_GRAD,
         "verbose",
     }
-    return {
-        (k if (k in casadi_keys or k.startswith("ipopt.")) else f"ipopt.{k}"): v
-        for k, v in (options or {}).items()
-        if k not in OWN_OPTIONS
-    }
+    out = {}
+    for k, v in (options or {}).items():
+        if k in OWN_OPTIONS:
+            continue
+        if k in casadi_keys:  # CasADi's switches are booleans (a file's true is IPOPT's yes)
+            out[k] = {"yes": True, "no": False}.get(v, v) if isinstance(v, str) else v
+        else:
+            out[k if k.startswith("ipopt.") else f"ipopt.{k}"] = v
+    return out
 
 
 def ipopt_options(options: Mapping[str, Any] | None) -> dict:
@@ -214,9 +218,13 @@ def _name_bad_option(options: Mapping[str, Any]) -> None:
                 if "type mismatch" in msg
                 else "not a valid value"
                 if "Invalid options" in msg
+                else "expected true or false"
+                if "cast to OT_BOOL" in msg
                 else text
             )
-            where = f"solver.ipopt.{key[6:]}" if key.startswith("ipopt.") else f"solver.{key}"
+            # a file gives CasADi's options beside IPOPT's, under solver.ipopt (but expand)
+            name = key[6:] if key.startswith("ipopt.") else key
+            where = "solver.expand" if key == "expand" else f"solver.ipopt.{name}"
             raise ProblemError(f"{where}: {reason} ({value!r})") from None
 
 

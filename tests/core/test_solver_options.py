@@ -3,12 +3,18 @@ is not built unless an option needs it, and the solve is unchanged without it.""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from codesign_ocp import examples
+from codesign_ocp import api, examples
+from codesign_ocp.cli import main
 from codesign_ocp.nlp import TranscribedNLP
 from codesign_ocp.solver import Solver, ipopt_options
+
+ROOT = Path(__file__).resolve().parents[2]
+CART = ROOT / "problems" / "benchmarks" / "cart_pole.yaml"
 
 
 def _solve(options: dict) -> tuple[Solver, object]:
@@ -35,3 +41,21 @@ def test_an_option_that_needs_nlp_grad_brings_it_back(key):
     assert ipopt_options({key: True})["no_nlp_grad"] is False
     solver, sol = _solve({key: True})  # nlpsol refuses no_nlp_grad with any of them
     assert sol.success and "nlp_grad" in solver.function().get_function()
+
+
+def test_a_file_s_true_reaches_casadi_as_a_boolean():
+    """A file's `true` becomes IPOPT's `yes`; CasADi's own switches given under solver.ipopt
+    take it as the boolean it is."""
+    spec = api.load(CART, set={"solver.ipopt.calc_lam_p": True})
+    nlp = TranscribedNLP(spec.problem, **spec.transcription)
+    solver = Solver(nlp, {k: v for k, v in spec.solver_options.items() if k != "expand"})
+    assert "nlp_grad" in solver.function().get_function()
+
+
+def test_a_bad_casadi_switch_is_exit_2_naming_its_key(tmp_path, capsys):
+    code = main(["solve", str(CART), "--set", "solver.ipopt.calc_lam_p=maybe",
+                 "--out", str(tmp_path / "out")])  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1
+    assert "solver.ipopt.calc_lam_p: expected true or false ('maybe')" in err
+    assert not (tmp_path / "out").exists()
