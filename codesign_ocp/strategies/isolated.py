@@ -132,6 +132,9 @@ def result_payload(res: StrategyResult) -> dict:
         "rebind": rebind,
         "solution": res.solution.payload(),
         "meshes": {lay.scenario.name: lay.scenario.interval_fractions() for lay in layouts},
+        # the IPOPT set-up's nonzeros: the caller's summary would otherwise form the
+        # Hessian's pattern again (2.3 of the 5.2 s thesis.yaml's run folder took)
+        "nonzeros": res.solution.nlp.ipopt_nonzeros,
     }
 
 
@@ -150,6 +153,7 @@ def result_from_payload(
 
         nlp = TranscribedNLP(on_mesh(nlp.problem, meshes), **dict(transcription or {}))
     sol = Solution.from_payload(nlp, payload["solution"])
+    nlp.ipopt_nonzeros = nlp.ipopt_nonzeros or payload.get("nonzeros")
     fields = dict(payload["fields"])
     for name in payload.get("rebind", ()):
         fields[name] = dataclasses.replace(fields[name], solution=sol)

@@ -85,6 +85,21 @@ def test_solve_writes_the_run_folder(workdir, capsys):
     assert temp_leftovers(workdir) == []
 
 
+def test_the_summary_counts_come_from_the_solving_child(workdir, monkeypatch):
+    """The solve runs in a child; its IPOPT set-up's nonzeros come back with the result, so
+    the command does not form the Hessian's pattern again (2.3 s on thesis.yaml)."""
+
+    def formed(*a, **k):
+        raise AssertionError("the Hessian pattern was formed again")
+
+    monkeypatch.setattr("codesign_ocp.report.sparsity.hessian_pattern", formed)
+    assert main(["solve", ACTUATOR, *grid(10)]) == 0
+    run = workdir / "runs" / "actuator_sizing"
+    log = (run / "ipopt.log").read_text()
+    hess = int(re.search(r"nonzeros in Lagrangian Hessian\.*:\s*(\d+)", log).group(1))
+    assert summary(run)["nlp"]["nnz_hessian"] == hess
+
+
 def test_sequential_strategy_on_the_suspension_problem(workdir):
     """`codesign solve problems/suspension/short.yaml --strategy sequential`, as typed."""
     (workdir / "problems").symlink_to(PROBLEMS, target_is_directory=True)
