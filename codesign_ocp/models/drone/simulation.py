@@ -19,6 +19,19 @@ from .flights import Flight
 from .station import DESIGN_NAMES
 from .system import COST_TERMS, ClosedLoop
 
+#: CVODES's and IDAS's highest BDF order: 2, the highest A-stable one. The validation model's
+#: lumped tether has lightly damped modes near the imaginary axis, where BDF orders 3 to 5 are
+#: unstable: CVODES then held its steps to about 0.1 ms whatever the tolerance (ground.yaml's
+#: co-designed station over the 200 s flight: 20.7 s at 1e-6, 26.5 s at 1e-9). With order 2
+#: at 1e-7 it took 2.9 s, and against order 5 at 1e-9 its cost was off by 1.2e-7 (order 5 at
+#: 1e-6: 3.5e-7) and its largest tension by 2.7e-6 (3.8e-4); over the 60 s flight 1.1 s
+#: against 6.1 s, cost 3.5e-8 (1.5e-7), tension 3.8e-6 (1.2e-4). Only the fastest states,
+#: the velocities of the tether's nodes next to the station, are less accurate: 0.5 % of
+#: their range against 0.14 %. tests/drone/test_simulation_order.py
+MAX_ORDER = 2
+#: the validation's tolerances (relative and absolute) with `MAX_ORDER`
+TOLERANCE = 1e-7
+
 
 @dataclass
 class SimulationResult:
@@ -39,6 +52,8 @@ class SimulationResult:
     signals: dict[str, np.ndarray] = field(default_factory=dict)  # (nt, ...) each
     completed: bool = True
     message: str = ""
+    #: the integrator's internal steps over the flight (CVODES's or IDAS's nsteps, summed)
+    steps: int = 0
 
     def state(self, name: str) -> np.ndarray:
         return self.x[:, self.loop.index(name)]
@@ -155,12 +170,13 @@ def simulate(
     flight: Flight,
     t_grid: np.ndarray | None = None,
     x0: np.ndarray | None = None,
-    rtol: float = 1e-6,
-    atol: float = 1e-6,
+    rtol: float = TOLERANCE,
+    atol: float = TOLERANCE,
     chunk: int = 10,
     max_num_steps: int = 50000,
     z0: np.ndarray | None = None,
     unwound_tolerance: float = 0.0,
+    max_order: int = MAX_ORDER,
 ) -> SimulationResult:
     """Simulate `loop` at `design` (one per station, or one shared) over `flight` from its
     rest state at the first waypoints (or from `x0`, with `z0` the algebraic unknowns of
@@ -195,7 +211,8 @@ def simulate(
         dae.update(z=z, alg=fn["residual"](x, z, d, ref))
     plugin = "idas" if nz else "cvodes"
     opts = {"abstol": atol, "reltol": rtol, "max_num_steps": int(max_num_steps),
-            "verbose": False, "show_eval_warnings": False}  # fmt: skip
+            "max_order": float(max_order), "verbose": False,
+            "show_eval_warnings": False}  # fmt: skip
     steps: dict[int, ca.Function] = {}
     X = np.zeros((t_grid.size, nx))
     Zt = np.zeros((t_grid.size, nz))
@@ -204,7 +221,7 @@ def simulate(
     lt_idx = [loop.index("lt" + loop.suffix(k)) for k in range(1, loop.n_drones + 1)]
     dts = np.diff(t_grid)
     uniform = dts.size > 0 and np.allclose(dts, dts[0], rtol=1e-9, atol=1e-12)
-    message, i = "", 0
+    message, i, n_steps = "", 0, 0
     while i < t_grid.size - 1:
         n = min(chunk, t_grid.size - 1 - i) if uniform else 1
         if n not in steps:
@@ -212,6 +229,7 @@ def simulate(
             steps[n] = ca.integrator("flight", plugin, dae, 0.0, grid, opts)
         try:
             sol = steps[n](x0=X[i], z0=Zt[i], p=np.r_[dv, t_grid[i], dts[i]])
+            n_steps += int(steps[n].stats().get("nsteps", 0))
             xs, qs = np.array(sol["xf"]).T, np.array(sol["qf"]).T
             zs = np.array(sol["zf"]).T if nz else np.zeros((n, 0))
         except RuntimeError as e:
@@ -249,6 +267,7 @@ def simulate(
         signals={k: np.array(v).T for k, v in sig.items()},
         completed=not message,
         message=message,
+        steps=n_steps,
     )
 
 
