@@ -21,16 +21,19 @@ from .system import COST_TERMS, ClosedLoop
 
 #: CVODES's and IDAS's highest BDF order: 2, the highest A-stable one. The validation model's
 #: lumped tether has lightly damped modes near the imaginary axis, where BDF orders 3 to 5 are
-#: unstable: CVODES then held its steps to about 0.1 ms whatever the tolerance (ground.yaml's
-#: co-designed station over the 200 s flight: 20.7 s at 1e-6, 26.5 s at 1e-9). With order 2
-#: at 1e-7 it took 2.9 s, and against order 5 at 1e-9 its cost was off by 1.2e-7 (order 5 at
-#: 1e-6: 3.5e-7) and its largest tension by 2.7e-6 (3.8e-4); over the 60 s flight 1.1 s
-#: against 6.1 s, cost 3.5e-8 (1.5e-7), tension 3.8e-6 (1.2e-4). Only the fastest states,
-#: the velocities of the tether's nodes next to the station, are less accurate: 0.5 % of
-#: their range against 0.14 %. tests/drone/test_simulation_order.py
+#: unstable: CVODES then held its steps to about 0.1 ms whatever the tolerance. ground.yaml's
+#: co-designed station over the 200 s flight: order 5 took 20.7 s at 1e-6 and 26.5 s at 1e-9,
+#: order 2 at 1e-6 took 1.2 s. Against order 5 at 1e-9, relative errors, order 2 (order 5) at
+#: 1e-6: cost 5.8e-7 (3.5e-7), largest tension 1.0e-5 (3.8e-4). Over the 60 s flight: 0.57 s
+#: against 6.1 s; cost 1.3e-7 (1.5e-7), tension 1.9e-6 (1.2e-4). The fastest states, the
+#: velocities of the tether nodes next to the station, are less accurate: 1.5 % of their range
+#: against 0.14 %. Where the steps are short for another reason (two_drones.yaml's initial
+#: design over the 200 s flight, 63 000 steps a second around t = 141 s), order 2 is no
+#: slower: 78 s against 88 s. At 1e-7, order 2 took 184 s there, so the tolerance stays
+#: 1e-6. tests/drone/test_simulation_order.py
 MAX_ORDER = 2
-#: the validation's tolerances (relative and absolute) with `MAX_ORDER`
-TOLERANCE = 1e-7
+#: the validation's tolerances (relative and absolute)
+TOLERANCE = 1e-6
 
 
 @dataclass
