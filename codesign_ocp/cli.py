@@ -101,6 +101,7 @@ def strategy_of(spec: ProblemSpec, name: str | None) -> tuple[str, dict]:
 def cmd_solve(args: argparse.Namespace) -> int:
     """`codesign solve`: run the strategy in a child process (Ctrl-C, time limit), write the
     run folder."""
+    from .report import plots
     from .report.progress import ProgressLine
     from .stopping import TERMINATED, counting_sigint
     from .strategies.isolated import ChildCrashed, run_isolated
@@ -126,6 +127,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
                 nlp=nlp,
                 log_path=tmp / rf.IPOPT_LOG,
                 progress=progress,
+                while_solving=plots.preload,
                 **options,
             )
         except ChildCrashed as e:  # no IPOPT iterate: the log, the stages that finished

@@ -34,6 +34,12 @@ EDGE = 0.008
 WIDE = "tab:orange"
 
 
+def preload() -> None:
+    """Import matplotlib's figure and Agg canvas (0.56 s), e.g. while a solve runs elsewhere."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: F401
+    from matplotlib.figure import Figure  # noqa: F401
+
+
 def _figure(width: float, height: float) -> Figure:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure

@@ -382,6 +382,7 @@ def run_isolated(
     log_path: str | Path | None = None,
     progress: Any = None,
     grace_s: float = GRACE_S,
+    while_solving: Callable[[], None] | None = None,
     **options: Any,
 ) -> IsolatedRun:
     """`run_strategy(name, problem, ...)` in a child process (see the module text).
@@ -390,7 +391,9 @@ def run_isolated(
     child writes IPOPT's output there, the parent parses its iterates as they come
     (`report.progress`), shown on `progress`. Exceptions of the child (bad input, a bug) are
     raised here; a child that crashed (ended on its own without a result) gives its last IPOPT
-    iterate marked with how it ended, or raises ChildCrashed if it had none."""
+    iterate marked with how it ended, or raises ChildCrashed if it had none.
+    `while_solving()`: the caller's work that needs no result, done here once the child runs
+    (on another core: `codesign solve` imports matplotlib meanwhile, 0.56 s)."""
     from ..report.progress import follow_log, stdout_to
 
     transcription = dict(transcription or {})
@@ -407,8 +410,11 @@ def run_isolated(
     iterates: list = []
 
     @contextmanager
-    def following() -> Iterator[None]:
-        with follow_log(log_path, progress) as its:
+    def meanwhile() -> Iterator[None]:
+        following = follow_log(log_path, progress) if log_path is not None else nullcontext([])
+        with following as its:
+            if while_solving is not None:
+                while_solving()
             yield
         iterates.extend(its)
 
@@ -420,7 +426,7 @@ def run_isolated(
         nlp,
         time_limit_s,
         grace_s,
-        following if log_path is not None else None,
+        meanwhile,
         on_report=stages.append,
     )
     if message is not None and message[0] == "ok":

@@ -24,6 +24,21 @@ def test_the_result_is_the_in_process_result():
     assert run.result.solution.design == pytest.approx(here.solution.design, rel=1e-12)
 
 
+def test_the_caller_s_own_work_runs_here_while_the_child_solves():
+    """`while_solving` (codesign solve: importing matplotlib for the plots) runs once, in this
+    process, after the fork, so no thread or state of it is forked into the child."""
+    import os
+
+    calls: list[int] = []
+    run = run_isolated(
+        "simultaneous",
+        examples.actuator_sizing(N=20),
+        TRANSCRIPTION,
+        while_solving=lambda: calls.append(os.getpid()),
+    )
+    assert run.result.success and calls == [os.getpid()]
+
+
 def test_errors_of_the_child_are_raised_here(monkeypatch):
     def bad_input(*args, **kw):
         raise InputError("no such thing", file="p.yaml", location="strategy", line=3)
