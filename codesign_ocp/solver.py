@@ -130,9 +130,10 @@ DEFAULT_IPOPT = {
     "ipopt.sb": "yes",
     "print_time": False,
     # CasADi's nlp_grad (the Lagrangian's gradient in x and p, for lam_p and a recomputed
-    # lam_x after the solve) is an SX graph of its own when expanded: 0.11 of short.yaml's
-    # 0.18 s nlpsol set-up (`benchmarks/studies.py`). Nothing here reads lam_p (NaN without
-    # it); lam_x is IPOPT's own bound multipliers, as with CasADi's defaults
+    # lam_x after the solve) is an SX graph of its own when expanded: without it short.yaml's
+    # nlpsol set-up took 0.07 s instead of 0.18 s, thesis.yaml's build and set-up 1.46 s
+    # instead of 2.07 s. Nothing here reads lam_p (NaN without it); lam_x is IPOPT's own bound
+    # multipliers, as with CasADi's defaults
     "no_nlp_grad": True,
     "calc_lam_p": False,
 }

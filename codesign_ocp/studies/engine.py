@@ -79,7 +79,6 @@ def warm_up(models: Sequence[str | None] = ()) -> int:
     """Import what a point needs (CasADi, the loader, the strategies, the model components
     `models`) once per worker, so the first point's time is its own; returns the worker's
     process id. Only the study's own component: importing every built-in one took 0.8 s."""
-    from ..errors import ProblemError
     from ..models import registry
     from ..strategies import STRATEGIES  # noqa: F401
     from . import worker  # noqa: F401
@@ -88,7 +87,7 @@ def warm_up(models: Sequence[str | None] = ()) -> int:
         if name:
             try:
                 registry.get(name)
-            except ProblemError:  # not found: the point that needs it says so
+            except Exception:  # not found, or broken: the point that needs it says so
                 pass
     return os.getpid()
 
