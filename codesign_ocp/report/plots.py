@@ -35,9 +35,13 @@ WIDE = "tab:orange"
 
 
 def preload() -> None:
-    """Import matplotlib's figure and Agg canvas (0.56 s), e.g. while a solve runs elsewhere."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: F401
-    from matplotlib.figure import Figure  # noqa: F401
+    """Import matplotlib's figure and Agg canvas (0.56 s), e.g. while a solve runs elsewhere;
+    a failed import is left to the plots themselves."""
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: F401
+        from matplotlib.figure import Figure  # noqa: F401
+    except ImportError:
+        pass
 
 
 def _figure(width: float, height: float) -> Figure:
