@@ -43,6 +43,7 @@ from codesign_ocp.nlp import TranscribedNLP
 from codesign_ocp.setup_cache import structure_key
 from codesign_ocp.studies import sweep, worker
 from codesign_ocp.studies.engine import Engine, InProcessEngine, warm_up
+from codesign_ocp.studies.points import model_name
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = ROOT / "problems" / "suspension" / "short.yaml"
@@ -50,8 +51,8 @@ ACTUATOR = ROOT / "problems" / "benchmarks" / "actuator_sizing.yaml"
 RESULTS = ROOT / "benchmarks" / "results" / "studies.json"
 KEY = "model.options.roads.1.speed"
 #: its model component: the workers import it as they start, as this process has before the
-#: serial runs (the sweep CLI passes the file's own)
-MODEL = "suspension"
+#: serial runs (as the sweep CLI passes the file's own)
+MODEL = model_name(load_problem(SHORT).config)
 
 #: keys whose effect on the NLP's structure is recorded (file, override)
 KEYS = [

@@ -182,6 +182,7 @@ class BlockDerivatives:
                 row += a.numel()
         self.z = ca.MX.sym("z_cut", n)
         self.a = ca.vertcat(*[ca.vec(a) for a, _ in cuts.values()]) if cuts else ca.MX(0, 1)
+        self._A = ca.jacobian(self.a, w)  # A = da/dw, for the Jacobian and the Hessian
 
         def cut(a: ca.MX) -> ca.MX:
             if hash(a) not in cuts:
@@ -219,7 +220,7 @@ class BlockDerivatives:
         J = self._assemble(self._padded(J, False), blocks, lefts, self._JV, upper=False)
         if self.z.numel():  # the chain rule through z = a(w)
             nw = self._nw
-            J = J[:, :nw] + ca.mtimes(J[:, nw:], ca.jacobian(self.a, w))
+            J = J[:, :nw] + ca.mtimes(J[:, nw:], self._A)
         g_val, J = self._back([g, J])
         return ca.Function("block_jac_g", [w, self.p], [g_val, J], ["x", "p"], ["g", "jac_g_x"])
 
@@ -316,8 +317,7 @@ class BlockDerivatives:
     def _through_cut(self, H: ca.MX, nu: ca.MX) -> ca.MX:
         """The upper triangle of the Hessian over w from that over (w, z) (upper triangle,
         `H`) and the Lagrangian's gradient `nu` in z, by the chain rule through z = a(w)."""
-        w, z, a, nw = self.w, self.z, self.a, self._nw
-        A = ca.jacobian(a, w)
+        w, z, a, A, nw = self.w, self.z, self.a, self._A, self._nw
         Hwz = H[:nw, nw:]
         Hzz = H[nw:, nw:]
         Hzz = Hzz + Hzz.T - ca.diag(ca.diag(Hzz))

@@ -163,9 +163,9 @@ OWN_OPTIONS = ("derivatives",)
 DERIVATIVES = ("auto", "casadi", "blocks", "compiled")
 
 
-def _prefixed(options: Mapping[str, Any] | None) -> dict:
-    """Option names as nlpsol takes them: bare IPOPT names get the 'ipopt.' prefix."""
-    casadi_keys = {
+#: nlpsol's own options (CasADi's, not IPOPT's), taken without the 'ipopt.' prefix
+CASADI_OPTIONS = frozenset(
+    {
         "expand",
         "print_time",
         "iteration_callback",
@@ -177,11 +177,16 @@ def _prefixed(options: Mapping[str, Any] | None) -> dict:
         *NEED_NLP_GRAD,
         "verbose",
     }
+)
+
+
+def _prefixed(options: Mapping[str, Any] | None) -> dict:
+    """Option names as nlpsol takes them: bare IPOPT names get the 'ipopt.' prefix."""
     out = {}
     for k, v in (options or {}).items():
         if k in OWN_OPTIONS:
             continue
-        if k in casadi_keys:  # CasADi's switches are booleans (a file's true is IPOPT's yes)
+        if k in CASADI_OPTIONS:  # CasADi's switches are booleans (a file's true is IPOPT's yes)
             out[k] = {"yes": True, "no": False}.get(v, v) if isinstance(v, str) else v
         else:
             out[k if k.startswith("ipopt.") else f"ipopt.{k}"] = v

@@ -26,7 +26,7 @@ import json
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -374,16 +374,7 @@ def execute(study: Study, out: Path, engine: Engine, quiet: bool = True) -> Outc
         folder.update_json(TABLE, {"front": [], "note": "an anchor did not succeed: no front"})
         return first
     inner = inner_points(study, anchors, first.carries)
-    second_study = Study(
-        study.kind,
-        study.source,
-        inner,
-        study.keys,
-        study.settings,
-        study.command,
-        study.meta,
-        model=study.model,
-    )
+    second_study = replace(study, points=inner, keep_carries=False)
     rest = run_study(second_study, folder, engine, TABLE, quiet, "pareto front", first.rows)
     rest.solved += first.solved
     rest.skipped += first.skipped
